@@ -40,8 +40,10 @@ def info() -> None:
 
 
 from dmptools.cli import gen_data  # noqa: E402
+from dmptools.cli.train import train  # noqa: E402
 
 app.add_typer(gen_data.app, name="gen-data")
+app.command("train")(train)
 
 
 def main() -> None:

@@ -72,9 +72,12 @@ class DigitDataset:
     aldmp_params: np.ndarray
     aldmp_error: np.ndarray
     manifest: dict = field(default_factory=dict)
+    digit_images: np.ndarray | None = None   # (B, h, w): the digits before pasting onto backgrounds
+    digit_offsets: np.ndarray | None = None  # (B, 2): where they were pasted (x, y), already in the points
 
     ARRAYS = ("images", "labels", "split", "traj_points", "traj_offsets", "path_points", "path_s", "path_dy",
               "path_ddy", "path_offsets", "dmp_params", "dmp_error", "aldmp_params", "aldmp_error")
+    OPTIONAL = ("digit_images", "digit_offsets")  # datasets with a background, for compositing afresh
 
     def __len__(self) -> int:
         return len(self.labels)
@@ -141,11 +144,23 @@ class DigitDataset:
             _expect(getattr(self, name).shape == self.path_points.shape, f"{name} does not match path_points")
         _expect(set(np.unique(self.split)) <= set(SPLITS.values()), "split holds codes other than 0, 1, 2")
         _expect(np.all((self.labels >= 0) & (self.labels <= 9)), "labels must be digits 0..9")
+        _expect((self.digit_images is None) == (self.digit_offsets is None),
+                "digit_images and digit_offsets come together")
+        if self.digit_images is not None:
+            di, do = self.digit_images, self.digit_offsets
+            _expect(isinstance(di, np.ndarray) and di.ndim == 3 and len(di) == B and di.dtype.kind == "f",
+                    f"digit_images has shape {getattr(di, 'shape', None)}, expected ({B}, h, w) floats")
+            _expect(di.shape[1] <= self.images.shape[1] and di.shape[2] <= self.images.shape[2],
+                    "digit_images are larger than the images they were pasted into")
+            _expect(isinstance(do, np.ndarray) and do.shape == (B, 2) and bool(np.all(np.isfinite(do))),
+                    f"digit_offsets has shape {getattr(do, 'shape', None)}, expected ({B}, 2), finite")
 
     def save(self, path: str | os.PathLike) -> Path:
         """Writes the dataset atomically (temporary file + rename); same content, same bytes."""
         self.validate()
         arrays = {name: np.ascontiguousarray(getattr(self, name)) for name in self.ARRAYS}
+        arrays.update({name: np.ascontiguousarray(getattr(self, name)) for name in self.OPTIONAL
+                       if getattr(self, name) is not None})
         arrays["manifest"] = np.frombuffer(json.dumps(self.manifest, sort_keys=True).encode(), dtype=np.uint8)
         return write_npz_atomic(path, arrays)
 
@@ -204,7 +219,8 @@ def load_dataset(path: str | os.PathLike) -> DigitDataset:
             missing = set(DigitDataset.ARRAYS) - names
             if missing:
                 raise DatasetError(f"{path} lacks arrays {sorted(missing)}")
-            data = DigitDataset(**{name: z[name] for name in DigitDataset.ARRAYS}, manifest=manifest)
+            optional = {name: z[name] for name in DigitDataset.OPTIONAL if name in names}
+            data = DigitDataset(**{name: z[name] for name in DigitDataset.ARRAYS}, **optional, manifest=manifest)
     except DatasetError:
         raise
     except (zipfile.BadZipFile, OSError, ValueError, KeyError, EOFError, json.JSONDecodeError) as e:

@@ -185,16 +185,23 @@ def generate_digits(settings: DigitSettings, progress: Callable[[int], None] | N
         keep = np.flatnonzero(split == SPLITS[s.only_split])
         labels, images, split = labels[keep], images[keep], split[keep]
         trajectories = [trajectories[j] for j in keep]
+    digit_images = offsets = None
     if s.background is not None:
-        images, trajectories = _onto_backgrounds(images, trajectories, split, s)
+        digit_images = images
+        images, trajectories, offsets = _onto_backgrounds(images, trajectories, split, s)
     dmp = DMP(dt=s.dt, fit_method="trajectory")  # weights that minimise (2.36) for the stored data
-    return assemble(images, labels, trajectories, split, {"variant": s.variant, "settings": _jsonable(s), "seed": s.seed},
+    data = assemble(images, labels, trajectories, split, {"variant": s.variant, "settings": _jsonable(s), "seed": s.seed},
                     dmp, ALDMP())
+    data.digit_images, data.digit_offsets = digit_images, offsets
+    data.validate()
+    return data
 
 
 def _onto_backgrounds(images, trajectories, split, s: DigitSettings):
-    """Test samples get backgrounds from the test photographs, the others from the training ones."""
+    """Test samples get backgrounds from the test photographs, the others from the training ones.
+    Returns the composites, the shifted trajectories and the offsets (B, 2) that were added."""
     out = np.empty((len(images), s.background, s.background), np.float32)
+    all_offsets = np.zeros((len(images), 2))
     trajectories = list(trajectories)
     for name, members in (("train", np.flatnonzero(split != SPLITS["test"])), ("test", np.flatnonzero(split == SPLITS["test"]))):
         if len(members) == 0:
@@ -203,9 +210,10 @@ def _onto_backgrounds(images, trajectories, split, s: DigitSettings):
         comp, offsets = composite(images[members], bank, np.random.default_rng([s.seed, 1 << 31, len(name)]),
                                   s.background_blur)
         out[members] = comp
+        all_offsets[members] = offsets
         for j, o in zip(members, offsets):
             trajectories[j] = trajectories[j] + o
-    return out, trajectories
+    return out, trajectories, all_offsets
 
 
 def _jsonable(settings: DigitSettings) -> dict:

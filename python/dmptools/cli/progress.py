@@ -1,0 +1,33 @@
+"""A Rich progress display for training epochs (Typer brings Rich)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
+
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+
+@contextmanager
+def epoch_progress() -> Iterator:
+    """Yields ``update(row, state)`` for ``dmptools.training.train``. The display starts with the
+    first finished epoch (so errors found before the work print alone); only rank 0 shows it."""
+    if int(os.environ.get("RANK", "0")) != 0:
+        yield None
+        return
+    with ExitStack() as stack:
+        shown: dict = {}
+
+        def update(row: dict, state: dict) -> None:
+            if not shown:
+                columns = (TextColumn("epoch"), MofNCompleteColumn(), BarColumn(bar_width=20),
+                           TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TextColumn("ETA"),
+                           TimeRemainingColumn())
+                shown["bar"] = bar = stack.enter_context(Progress(*columns))
+                shown["task"] = bar.add_task("train", total=state["epochs"], completed=row["epoch"] - 1, info="")
+            info = (f"{row['phase']} {row['train_loss']:.4g} / val {row['val_loss']:.4g}, "
+                    f"{row['val_error_px']:.3f} px")
+            shown["bar"].update(shown["task"], completed=row["epoch"], info=info)
+
+        yield update

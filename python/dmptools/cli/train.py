@@ -1,0 +1,66 @@
+"""``dmptools train``: train an image-to-motion network (arguments only; the work is in dmptools.training)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from dmptools.nets import NAMES
+
+
+def train(
+    data: Path = typer.Option(None, "--data", help="Dataset file (.npz) from `dmptools gen-data`."),
+    model: str = typer.Option(None, "--model", help=f"Network: {', '.join(NAMES)}."),
+    head: str = typer.Option("dmp", "--head", help="Output: dmp (55 DMP parameters) or aldmp (56 normalized AL-DMP)."),
+    loss: str = typer.Option(None, "--loss", help="parameter, trajectory (dmp head) or path (aldmp head); "
+                             "default: trajectory / path."),
+    epochs: int = typer.Option(1000, "--epochs", min=1, help="Maximum epochs, pretraining included."),
+    pretrain_epochs: int = typer.Option(0, "--pretrain-epochs", min=0,
+                                        help="The first K epochs use the parameter loss (2.5.2)."),
+    out: Path = typer.Option(..., "--out", help="Run directory to write (config, metrics, checkpoints, loss.png)."),
+    resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its last.pt."),
+    lr: float = typer.Option(5e-4, "--lr", help="Adam learning rate."),
+    batch_size: int = typer.Option(128, "--batch-size", min=1, help="Batch size (global under torchrun)."),
+    reset_every: int = typer.Option(500, "--reset-every", min=1, help="Reset the optimizer state every N epochs."),
+    patience: int = typer.Option(60, "--patience", min=1,
+                                 help="Stop when the best validation loss is N epochs old."),
+    conv_init: str = typer.Option("random", "--conv-init",
+                                  help="random, or classifier: start the convolutions from a digit classifier "
+                                  "trained on the training images."),
+    freeze_conv: bool = typer.Option(False, "--freeze-conv", help="Keep the classifier's convolutions fixed."),
+    max_fit_error: float = typer.Option(1.0, "--max-fit-error",
+                                        help="AL-DMP head: leave out samples whose stored fit error exceeds this (px)."),
+    parameter_space: str = typer.Option("standardised", "--parameter-space",
+                                        help="Parameter loss on standardised (default) or raw values."),
+    seed: int = typer.Option(0, "--seed", help="Random seed: the same seed gives the same run."),
+    device: str = typer.Option("auto", "--device", help="auto (CUDA when present), cpu or cuda[:N]."),
+    threads: int = typer.Option(0, "--threads", min=0, help="CPU threads (0: torch's default)."),
+) -> None:
+    """Train IMEDNet, CIMEDNet, CIMEDNet+ or VIMEDNet to map digit images to DMPs or normalized AL-DMPs."""
+    from dmptools.cli.progress import epoch_progress
+    from dmptools.digits.dataset import DatasetError
+    from dmptools.training import RunError, TrainConfig
+    from dmptools.training import train as run_training
+
+    config = None
+    if not resume or data is not None or model is not None:
+        if data is None or model is None:
+            raise typer.BadParameter("--data and --model are needed (only --resume --out RUN can omit them)")
+        try:
+            config = TrainConfig(data=str(data), model=model, head=head, loss=loss, epochs=epochs,
+                                 pretrain_epochs=pretrain_epochs, lr=lr, batch_size=batch_size,
+                                 reset_every=reset_every, patience=patience, seed=seed, conv_init=conv_init,
+                                 freeze_conv=freeze_conv, max_fit_error=max_fit_error,
+                                 parameter_space=parameter_space, device=device, threads=threads)
+        except ValueError as e:
+            raise typer.BadParameter(str(e)) from e
+    try:
+        with epoch_progress() as progress:
+            summary = run_training(config, out, resume=resume, progress=progress, log=typer.echo)
+    except (RunError, DatasetError, FileNotFoundError) as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(1) from e
+    if summary["rank"] == 0:
+        typer.echo(f"{out}: {summary['epochs_run']} epochs ({summary['stopped']}); best epoch {summary['best_epoch']}, "
+                   f"validation loss {summary['best_val_loss']:.4g}, error {summary['best_val_error_px']:.3f} px")

@@ -1,0 +1,79 @@
+"""Checkpoints: only tensors and plain data, written atomically, validated on load.
+
+A checkpoint is a dict, saved with ``torch.save`` and read with ``torch.load(weights_only=True)``
+(no pickled objects can run code):
+
+==============  ===========================================================================
+key             value
+==============  ===========================================================================
+format          "dmptools-checkpoint"
+version         1
+model, head     network name and head ("dmp" / "aldmp")
+image_size      training input size, px
+spec            the primitive spec as a dict (``DMP.to_dict()``)
+state_dict      the network's weights and head buffers (standardisation, tau floor)
+epoch           epochs completed
+optimizer       Adam's state (last.pt only)
+state           loop state: phase, best validation loss and epoch, epochs since the best
+metrics         the rows of metrics.csv so far (last.pt only)
+==============  ===========================================================================
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import zipfile
+from pathlib import Path
+
+import torch
+
+from dmptools.fileio import atomic_file
+
+FORMAT = "dmptools-checkpoint"
+VERSION = 1
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that is missing, unreadable, foreign, of another version or of another model."""
+
+
+def save_checkpoint(path: str | os.PathLike, content: dict) -> Path:
+    """Writes ``content`` (plus format and version) atomically."""
+    path = Path(path)
+    with atomic_file(path) as f:
+        torch.save({"format": FORMAT, "version": VERSION, **content}, f)
+    return path
+
+
+def load_checkpoint(path: str | os.PathLike, expect: dict | None = None) -> dict:
+    """Reads and validates a checkpoint; ``expect`` maps keys (model, head, image_size, spec) to
+    the values they must have. Raises CheckpointError naming the file and the problem."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"no checkpoint at {path}")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as e:
+        raise CheckpointError(f"{path} holds objects other than tensors and plain data (refused, not loaded): "
+                              f"{str(e).splitlines()[0]}") from e
+    except (RuntimeError, EOFError, OSError, zipfile.BadZipFile, ValueError, KeyError, AttributeError) as e:
+        raise CheckpointError(f"{path} is not a readable checkpoint (corrupted or truncated?): "
+                              f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from e
+    if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
+        raise CheckpointError(f"{path} is not a dmptools checkpoint")
+    if ckpt.get("version") != VERSION:
+        raise CheckpointError(f"{path} is checkpoint format version {ckpt.get('version')!r}; "
+                              f"this dmptools reads version {VERSION}")
+    for key in ("model", "head", "image_size", "spec", "state_dict", "epoch"):
+        if key not in ckpt:
+            raise CheckpointError(f"{path} lacks {key!r}")
+    for key, value in (expect or {}).items():
+        if ckpt.get(key) != value:
+            raise CheckpointError(f"{path} is for {key} = {_short(ckpt.get(key))}, expected {_short(value)}")
+    return ckpt
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) < 120 else text[:117] + "..."

@@ -1,0 +1,74 @@
+"""A finished (or running) training run, loaded for prediction: ``load_run(RUN)``."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from dmptools import nets
+from dmptools.primitives import ALDMP, DMP, _Spec
+from dmptools.training.checkpoint import load_checkpoint
+from dmptools.training.config import TrainConfig
+from dmptools.training.loop import RUN_FORMAT, RUN_VERSION, RunError, plain
+
+
+@dataclass
+class Run:
+    """A trained network with its primitive spec and options.
+
+    ``model`` holds the best-validation weights, in eval mode, on the CPU.
+    """
+
+    path: Path
+    model: nets.MotionNet
+    spec: DMP | ALDMP
+    config: dict
+    epoch: int
+
+    @property
+    def options(self) -> TrainConfig:
+        return TrainConfig.from_dict(self.config["options"])
+
+    @torch.no_grad()
+    def predict(self, images, batch_size: int = 256) -> np.ndarray:
+        """Real parameters (B, P) float64 for images (B, H, W) in the dataset's convention
+        (float, white digit on dark paper, the training size unless the network takes any size)."""
+        x = torch.as_tensor(np.asarray(images), dtype=torch.float32)
+        if x.ndim == 2:
+            x = x[None]
+        if x.ndim != 3 or len(x) == 0:
+            raise ValueError(f"images must have shape (B, H, W) with B >= 1, got {tuple(x.shape)}")
+        if not torch.isfinite(x).all():
+            raise ValueError("images hold NaN or inf")
+        device = next(self.model.parameters()).device
+        out = [self.model(chunk.to(device)).double().cpu() for chunk in x.split(batch_size)]
+        return torch.cat(out).numpy()
+
+
+def load_run(path: str | os.PathLike, which: str = "best") -> Run:
+    """Loads the run directory ``path``: its config.json and ``best.pt`` (or ``last.pt``),
+    validated against each other (model, head, image size, spec)."""
+    path = Path(path)
+    if which not in ("best", "last"):
+        raise ValueError(f"which must be 'best' or 'last', got {which!r}")
+    cfg_path = path / "config.json"
+    if not cfg_path.is_file():
+        raise RunError(f"{path} is not a training run (no config.json)")
+    try:
+        config = json.loads(cfg_path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise RunError(f"{cfg_path} is not valid JSON: {e}") from e
+    if not isinstance(config, dict) or config.get("format") != RUN_FORMAT or config.get("version") != RUN_VERSION:
+        raise RunError(f"{cfg_path} is not a dmptools run of format version {RUN_VERSION}")
+    m = config["model"]
+    spec = _Spec.from_dict(m["spec"])
+    ckpt = load_checkpoint(path / f"{which}.pt", {"model": m["model"], "head": m["head"],
+                                                  "image_size": m["image_size"], "spec": plain(m["spec"])})
+    model = nets.build(m["model"], m["head"], m["image_size"], spec)
+    model.load_state_dict(ckpt["state_dict"])
+    return Run(path, model.eval(), spec, config, int(ckpt["epoch"]))
