@@ -52,11 +52,14 @@ def load_checkpoint(path: str | os.PathLike, expect: dict | None = None) -> dict
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"no checkpoint at {path}")
+    if not zipfile.is_zipfile(path):  # torch.save writes a zip archive
+        raise CheckpointError(f"{path} is not a readable checkpoint (not a torch archive: corrupted, truncated "
+                              "or another kind of file)")
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as e:
-        raise CheckpointError(f"{path} holds objects other than tensors and plain data (refused, not loaded): "
-                              f"{str(e).splitlines()[0]}") from e
+        raise CheckpointError(f"{path} holds objects other than tensors and plain data: refused, nothing of it "
+                              "was unpickled") from e
     except (RuntimeError, EOFError, OSError, zipfile.BadZipFile, ValueError, KeyError, AttributeError) as e:
         raise CheckpointError(f"{path} is not a readable checkpoint (corrupted or truncated?): "
                               f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from e

@@ -30,7 +30,7 @@ from dmptools.digits.dataset import load_dataset
 from dmptools.fileio import atomic_file
 from dmptools.training.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from dmptools.training.config import TrainConfig
-from dmptools.training.data import Split, TrainingData
+from dmptools.training.data import TrainingData
 from dmptools.training.distributed import World, setup, teardown
 from dmptools.training.losses import sample_errors_px, sample_losses
 
