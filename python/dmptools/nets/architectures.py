@@ -103,7 +103,7 @@ class VIMEDNet(nn.Module):
     the decoder: the classifier's two convolutions, then 20 -> 22 and 22 -> 35 maps (5x5,
     zero-padded so that 40 px inputs still reach the global pool), and a 7458-neuron decoder layer:
     exactly 642,260 parameters, about 12 M multiply-adds per 80 x 80 image. A conv-heavy design of
-    the same count (``channels=(32, 176, 250)``, ``wide=282``) costs far more per image
+    the same count (``channels=(32, 176, 250)``, ``wide=282``, ``kernel_sizes=(5, 5, 3, 3)``) costs far more
     (docs/training.md has both measured).
     """
 
