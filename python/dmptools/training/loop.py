@@ -261,6 +261,9 @@ class _Loop:
         if self._optimizer_state is not None:
             opt.load_state_dict(self._optimizer_state)
         stopped = "early stop" if self.state["finished"] else "max epochs"
+        summary_path = self.out / "summary.json"
+        if (self.state["finished"] or self.epoch >= c.epochs) and summary_path.is_file():
+            return json.loads(summary_path.read_text())  # a finished run: nothing to do
         while self.epoch < c.epochs and not self.state["finished"]:
             epoch, t0 = self.epoch + 1, time.perf_counter()
             kind = c.phase_loss(epoch)
