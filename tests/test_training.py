@@ -250,3 +250,19 @@ def test_run_directory_is_checked_before_the_work(small, tmp_path):
         train(cfg, tmp_path / "nothing", resume=True)
     with pytest.raises(FileNotFoundError):
         train(TrainConfig(data=str(tmp_path / "missing.npz"), model="cimednet"), tmp_path / "r")
+
+
+def test_resume_of_a_run_killed_in_its_first_epoch(small, tmp_path):
+    cfg = TrainConfig(data=str(small), model="cimednet-plus", epochs=2, threads=1)
+    train(cfg, tmp_path / "whole")
+    with pytest.raises(KeyboardInterrupt):
+        train(cfg, tmp_path / "killed", progress=_interrupt_after(1))
+    for name in ("last.pt", "best.pt", "metrics.csv"):  # as if killed before the first epoch ended
+        (tmp_path / "killed" / name).unlink()
+    train(None, tmp_path / "killed", resume=True)
+    _assert_same_weights(tmp_path / "whole" / "last.pt", tmp_path / "killed" / "last.pt")
+    (tmp_path / "killed" / "config.json").write_text("{ not json")
+    with pytest.raises(RunError, match="not readable JSON"):
+        train(None, tmp_path / "killed", resume=True)
+    with pytest.raises(RunError, match="not readable JSON"):
+        load_run(tmp_path / "killed")

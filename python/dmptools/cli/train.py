@@ -39,8 +39,7 @@ def train(
 ) -> None:
     """Train IMEDNet, CIMEDNet, CIMEDNet+ or VIMEDNet to map digit images to DMPs or normalized AL-DMPs."""
     from dmptools.cli.progress import epoch_progress
-    from dmptools.digits.dataset import DatasetError
-    from dmptools.training import RunError, TrainConfig
+    from dmptools.training import TrainConfig
     from dmptools.training import train as run_training
 
     config = None
@@ -58,7 +57,7 @@ def train(
     try:
         with epoch_progress() as progress:
             summary = run_training(config, out, resume=resume, progress=progress, log=typer.echo)
-    except (RunError, DatasetError, FileNotFoundError) as e:
+    except (ValueError, OSError) as e:  # RunError, DatasetError, CheckpointError among them
         typer.echo(f"error: {e}", err=True)
         raise typer.Exit(1) from e
     if summary["rank"] == 0:

@@ -99,9 +99,8 @@ def check_run_dir(out: Path, resume: bool) -> None:
     if out.exists() and not out.is_dir():
         raise RunError(f"--out {out} exists and is not a directory")
     if resume:
-        for name in ("config.json", "last.pt"):
-            if not (out / name).is_file():
-                raise RunError(f"cannot resume {out}: it has no {name}")
+        if not (out / "config.json").is_file():
+            raise RunError(f"cannot resume {out}: it has no config.json")
     elif out.is_dir() and any((out / n).exists() for n in ("config.json", "last.pt", "best.pt")):
         raise RunError(f"{out} already holds a run: pass --resume to continue it, or choose another --out")
     try:
@@ -112,17 +111,33 @@ def check_run_dir(out: Path, resume: bool) -> None:
         raise RunError(f"the run directory {out} is not writable")
 
 
+def read_run_config(run: Path) -> dict:
+    """The run's config.json, checked for format and version."""
+    path = run / "config.json"
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise RunError(f"{path} is not readable JSON: {e}") from e
+    if not isinstance(doc, dict) or doc.get("format") != RUN_FORMAT or doc.get("version") != RUN_VERSION:
+        raise RunError(f"{path} is not a dmptools run of format version {RUN_VERSION}")
+    for key in ("options", "dataset", "model"):
+        if not isinstance(doc.get(key), dict):
+            raise RunError(f"{path} lacks {key!r}")
+    return doc
+
+
 class _Loop:
     """State of one training run; ``run()`` does the epochs."""
 
     def __init__(self, config: TrainConfig | None, out: Path, resume: bool, world: World, device: torch.device,
                  log: Callable[[str], None]):
         self.out, self.world, self.device, self.log = out, world, device, log
-        stored = json.loads((out / "config.json").read_text()) if resume else None
+        stored = read_run_config(out) if resume else None
         if stored is not None:
-            if stored.get("format") != RUN_FORMAT or stored.get("version") != RUN_VERSION:
-                raise RunError(f"{out / 'config.json'} is not a dmptools run of format version {RUN_VERSION}")
-            saved = TrainConfig.from_dict(stored["options"])
+            try:
+                saved = TrainConfig.from_dict(stored["options"])
+            except (TypeError, ValueError) as e:
+                raise RunError(f"{out / 'config.json'} holds invalid options: {e}") from e
             if config is not None:
                 diff = [k for k, v in config.to_dict().items() if k not in RUNTIME_OPTIONS and saved.to_dict()[k] != v]
                 if diff:
@@ -149,7 +164,7 @@ class _Loop:
         self.state = {"phase": None, "best": math.inf, "best_epoch": 0, "since_best": 0, "finished": False,
                       "best_error_px": math.nan}
         self.epoch = 0
-        if stored is not None:
+        if stored is not None and (out / "last.pt").is_file():  # else killed before its first epoch ended
             ckpt = load_checkpoint(out / "last.pt", self.expect)
             self.model.load_state_dict(ckpt["state_dict"])
             self.epoch, self.state, self.rows = int(ckpt["epoch"]), dict(ckpt["state"]), list(ckpt["metrics"])

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,7 +13,7 @@ from dmptools import nets
 from dmptools.primitives import ALDMP, DMP, _Spec
 from dmptools.training.checkpoint import load_checkpoint
 from dmptools.training.config import TrainConfig
-from dmptools.training.loop import RUN_FORMAT, RUN_VERSION, RunError, plain
+from dmptools.training.loop import RunError, plain, read_run_config
 
 
 @dataclass
@@ -56,15 +55,9 @@ def load_run(path: str | os.PathLike, which: str = "best") -> Run:
     path = Path(path)
     if which not in ("best", "last"):
         raise ValueError(f"which must be 'best' or 'last', got {which!r}")
-    cfg_path = path / "config.json"
-    if not cfg_path.is_file():
+    if not (path / "config.json").is_file():
         raise RunError(f"{path} is not a training run (no config.json)")
-    try:
-        config = json.loads(cfg_path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise RunError(f"{cfg_path} is not valid JSON: {e}") from e
-    if not isinstance(config, dict) or config.get("format") != RUN_FORMAT or config.get("version") != RUN_VERSION:
-        raise RunError(f"{cfg_path} is not a dmptools run of format version {RUN_VERSION}")
+    config = read_run_config(path)
     m = config["model"]
     spec = _Spec.from_dict(m["spec"])
     ckpt = load_checkpoint(path / f"{which}.pt", {"model": m["model"], "head": m["head"],
