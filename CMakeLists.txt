@@ -24,7 +24,8 @@ pybind11_add_module(_core
   cpp/src/validate.cpp
   cpp/src/dmp.cpp
   cpp/src/aldmp.cpp
-  cpp/src/fit.cpp)
+  cpp/src/fit.cpp
+  cpp/src/dtw.cpp)
 target_include_directories(_core PRIVATE cpp/include)
 target_link_libraries(_core PRIVATE Eigen3::Eigen)
 target_compile_options(_core PRIVATE -O3 -fopenmp-simd -Wall -Wextra)

@@ -12,7 +12,9 @@
 
 #include "dmptools/aldmp.hpp"
 #include "dmptools/dmp.hpp"
+#include "dmptools/dtw.hpp"
 #include "dmptools/fit.hpp"
+#include "dmptools/validate.hpp"
 
 namespace py = pybind11;
 using dmptools::Spec;
@@ -268,6 +270,46 @@ void bind(py::module_& m) {
       py::arg("rel_tol"), py::arg("threads") = 0);
 }
 
+// Offsets (n_pairs + 1,) into (n_points, d): non-decreasing, within the array.
+void check_offsets(const Lengths& offsets, py::ssize_t n_points, const char* name) {
+  const auto* o = offsets.data();
+  for (py::ssize_t p = 0; p + 1 < offsets.shape(0); ++p)
+    if (o[p] < 0 || o[p + 1] < o[p] || o[p + 1] > n_points)
+      throw std::invalid_argument(std::string(name) + " do not index the points: offsets[" + std::to_string(p) +
+                                  ":" + std::to_string(p + 2) + "] = " + std::to_string(o[p]) + ", " +
+                                  std::to_string(o[p + 1]) + " with " + std::to_string(n_points) + " points");
+}
+
+void bind_dtw(py::module_& m) {
+  m.def(
+      "dtw_distances",
+      [](Arr<double> a_points, Lengths a_offsets, Arr<double> b_points, Lengths b_offsets, std::int64_t band,
+         int norm, int threads) {
+        check_shape(a_points, "a_points", {-1, -1}, "(n_points, n_dims)");
+        const auto d = a_points.shape(1);
+        check_shape(b_points, "b_points", {-1, d}, "(n_points, n_dims) like a_points");
+        check_shape(a_offsets, "a_offsets", {-1}, "(n_pairs + 1,)");
+        const auto n_pairs = a_offsets.shape(0) - 1;
+        if (n_pairs < 0) throw std::invalid_argument("a_offsets must have n_pairs + 1 >= 1 entries");
+        check_shape(b_offsets, "b_offsets", {n_pairs + 1}, "(n_pairs + 1,) like a_offsets");
+        check_offsets(a_offsets, a_points.shape(0), "a_offsets");
+        check_offsets(b_offsets, b_points.shape(0), "b_offsets");
+        if (norm < 0 || norm > 2) throw std::invalid_argument("norm must be 0, 1 or 2, got " + std::to_string(norm));
+        dmptools::check_finite(a_points.data(), a_points.shape(0), d, "paths_a");
+        dmptools::check_finite(b_points.data(), b_points.shape(0), d, "paths_b");
+        Arr<double> out({n_pairs});
+        double* po = out.mutable_data();
+        {
+          py::gil_scoped_release nogil;
+          dmptools::dtw_distances(a_points.data(), a_offsets.data(), b_points.data(), b_offsets.data(), n_pairs,
+                                  static_cast<int>(d), band, static_cast<dmptools::DtwNorm>(norm), po, threads);
+        }
+        return out;
+      },
+      py::arg("a_points").noconvert(), py::arg("a_offsets").noconvert(), py::arg("b_points").noconvert(),
+      py::arg("b_offsets").noconvert(), py::arg("band") = -1, py::arg("norm") = 1, py::arg("threads") = 0);
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_core, m) {
@@ -282,4 +324,5 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("aldmp_n_params", &Spec::aldmp_n_params);
   bind<double>(m);
   bind<float>(m);
+  bind_dtw(m);
 }

@@ -127,7 +127,7 @@ def uniform_path(trajectory: np.ndarray, n: int) -> np.ndarray:
     arc = np.concatenate([[0.0], np.cumsum(step)])
     keep = np.concatenate([[True], step > 1e-12])
     target = np.linspace(0.0, arc[-1], n)
-    return np.stack([np.interp(target, arc[keep], trajectory[keep, k]) for k in range(2)], -1)
+    return np.stack([np.interp(target, arc[keep], trajectory[keep, k]) for k in range(trajectory.shape[1])], -1)
 
 
 def assemble(images: np.ndarray, labels: np.ndarray, trajectories: Sequence[np.ndarray], split: np.ndarray,
