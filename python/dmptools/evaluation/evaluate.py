@@ -1,0 +1,112 @@
+"""Evaluate a trained run on a dataset split: predicted paths, DTW errors, legibility (2.5.3).
+
+The network's parameters are integrated to a path (a DMP over the test trajectory's duration, a
+normalized AL-DMP on 200 points of s in [0, 1]); predicted and test paths are both resampled at
+equidistant arc-length steps of about 0.2 px and compared by DTW, normalised by n + m.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from dmptools.digits.backgrounds import background_bank, composite
+from dmptools.digits.dataset import DigitDataset
+from dmptools.evaluation.distance import dtw_distances, resample_arc_length
+from dmptools.primitives import DMP
+from dmptools.training.run import Run
+
+ROLLOUT_FIELDS = ("n_dims", "n_basis", "alpha_z", "beta_z", "alpha_x", "centers", "widths", "rbf_cutoff",
+                  "scale_forcing", "dt")  # what decides a rollout; fit settings may differ
+ALDMP_POINTS = 200
+
+
+class EvaluationError(ValueError):
+    """A run and a dataset that cannot be evaluated together."""
+
+
+@dataclass
+class Evaluation:
+    """Per-sample results of one run on one split (and one image size)."""
+
+    index: np.ndarray          # dataset indices
+    labels: np.ndarray
+    errors: np.ndarray         # DTW error, px
+    predicted: list            # predicted paths (n_j, 2), in the evaluated images' pixels
+    targets: list              # test trajectories, same frame
+    images: np.ndarray         # the images the network saw
+    size: int                  # their side, px
+
+
+def check_compatible(run: Run, data: DigitDataset) -> None:
+    """The dataset's primitive must integrate like the run's and its images must fit the network."""
+    head = run.config["model"]["head"]
+    theirs = (data.dmp_spec if head == "dmp" else data.aldmp_spec).to_dict()
+    ours = run.spec.to_dict()
+    diff = [k for k in ROLLOUT_FIELDS if k in ours and theirs.get(k) != ours.get(k)]
+    if diff:
+        raise EvaluationError(f"the dataset's {'DMP' if head == 'dmp' else 'AL-DMP'} differs from the run's in "
+                              f"{diff}: its parameters do not fit this network")
+    size = data.images.shape[1]
+    if not run.model.variable_size and (data.images.shape[1], data.images.shape[2]) != (run.model.image_size,) * 2:
+        raise EvaluationError(f"{run.model.name} takes {run.model.image_size} x {run.model.image_size} px images; "
+                              f"the dataset's are {size} x {data.images.shape[2]}")
+
+
+def predicted_paths(run: Run, params: np.ndarray, durations: Sequence[int]) -> list[np.ndarray]:
+    """Paths of predicted parameters: DMPs over ``durations`` samples each, AL-DMPs on 200 points."""
+    if isinstance(run.spec, DMP):
+        y = run.spec.rollout(params, int(max(durations)))
+        return [y[b, : int(n)] for b, n in enumerate(durations)]
+    y = run.spec.rollout(params, np.linspace(0.0, 1.0, ALDMP_POINTS))
+    return list(y)
+
+
+def dtw_errors(predicted: list, targets: list, step: float = 0.2, normalize: str = "lengths",
+               threads: int = 0) -> np.ndarray:
+    """DTW between each predicted and target path, both resampled at ``step`` px (2.5.3)."""
+    a = [resample_arc_length(p, step) for p in predicted]
+    b = [resample_arc_length(t, step) for t in targets]
+    return dtw_distances(a, b, normalize=normalize, threads=threads)
+
+
+def digit_frame(data: DigitDataset, index: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The digit images before any background and their trajectories in those images' pixels."""
+    if data.digit_images is None:
+        return data.images[index], [data.trajectories[j] for j in index]
+    o = data.digit_offsets
+    return data.digit_images[index], [data.trajectories[j] - o[j] for j in index]
+
+
+def evaluate(run: Run, data: DigitDataset, split: str = "test", size: int | None = None, step: float = 0.2,
+             normalize: str = "lengths", seed: int = 0, threads: int = 0,
+             progress: Callable[[int], None] | None = None) -> Evaluation:
+    """Predicts and measures the ``split`` samples. ``size``: paste the digits onto test
+    backgrounds of ``size`` px first (variable-input networks, Tables 2.4 / 2.5), positions drawn
+    from ``seed``; None evaluates the dataset's own images."""
+    check_compatible(run, data)
+    index = data.indices(split)
+    if len(index) == 0:
+        raise EvaluationError(f"the dataset has no {split!r} samples")
+    if size is None:
+        images, targets = data.images[index], [data.trajectories[j] for j in index]
+    else:
+        if not run.model.variable_size:
+            raise EvaluationError(f"{run.model.name} has a fixed input size; --sizes needs cimednet-plus or vimednet")
+        digits, raw = digit_frame(data, index)
+        if size < digits.shape[1]:
+            raise EvaluationError(f"size {size} px cannot hold {digits.shape[1]} px digit images")
+        images, offsets = composite(digits, background_bank("test", size, seed=seed),
+                                    np.random.default_rng([seed, size]))
+        targets = [t + o for t, o in zip(raw, offsets)]
+    params = []
+    for chunk in np.array_split(np.arange(len(index)), max(1, len(index) // 256)):
+        params.append(run.predict(images[chunk]))
+        if progress:
+            progress(len(chunk))
+    params = np.concatenate(params)
+    predicted = predicted_paths(run, params, [len(t) for t in targets])
+    errors = dtw_errors(predicted, targets, step, normalize, threads)
+    return Evaluation(index, data.labels[index], errors, predicted, targets, images, int(images.shape[1]))

@@ -1,0 +1,104 @@
+"""Image files in, network inputs out: grey levels, polarity, scale, and finding a sheet of paper.
+
+The networks were trained on white ink on dark paper with values in [0, 1]. An image file is
+read as grey levels in [0, 1]; if its border (the paper) is brighter than its middle, it is
+inverted, so dark ink on white paper becomes white on dark. A fixed-input network gets the image
+padded to a square with the paper's grey level and resized to its input size (area averaging);
+a variable-input network takes it at its own size.
+
+``find_sheet`` follows 2.5.8: Canny edges, the largest four-sided contour, a perspective warp of
+that quadrilateral to a square, then Otsu thresholding and a dilation so that the ink reads as
+clean white strokes on black.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+
+class ImageError(ValueError):
+    """An image file that cannot be read or used."""
+
+
+def read_grey(path: str | os.PathLike) -> np.ndarray:
+    """A PNG / JPEG file as a float32 grey image in [0, 1]."""
+    path = Path(path)
+    if not path.is_file():
+        raise ImageError(f"no image file at {path}")
+    data = np.fromfile(path, dtype=np.uint8)
+    if data.size == 0:
+        raise ImageError(f"{path} is empty")
+    img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE)
+    if img is None or img.size == 0:
+        raise ImageError(f"{path} is not a readable image (PNG, JPEG, ...)")
+    if min(img.shape) < 8:
+        raise ImageError(f"{path} is {img.shape[1]} x {img.shape[0]} px: too small to hold a digit")
+    return (img.astype(np.float32) / (65535.0 if img.dtype == np.uint16 else 255.0)).astype(np.float32)
+
+
+def ink_on_dark(img: np.ndarray) -> np.ndarray:
+    """Inverted when the border (paper) is brighter than the centre: white ink on dark paper."""
+    h, w = img.shape
+    b = max(1, min(h, w) // 10)
+    border = np.concatenate([img[:b].ravel(), img[-b:].ravel(), img[:, :b].ravel(), img[:, -b:].ravel()])
+    centre = img[h // 4 : h - h // 4, w // 4 : w - w // 4]
+    return (1.0 - img) if np.median(border) > np.mean(centre) else img
+
+
+def find_sheet(img: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """The largest four-sided contour of the grey image ``img`` warped to ``size`` x ``size`` px,
+    thresholded (Otsu) and dilated: white ink on black. Returns the sheet image and the 3 x 3
+    perspective transform from image to sheet pixels. Raises ImageError when no sheet is found."""
+    u8 = np.clip(img * 255, 0, 255).astype(np.uint8)
+    edges = cv2.Canny(cv2.GaussianBlur(u8, (5, 5), 0), 50, 150)
+    edges = cv2.dilate(edges, np.ones((3, 3), np.uint8))
+    contours, _ = cv2.findContours(edges, cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
+    best, best_area = None, 0.02 * img.size
+    for c in contours:
+        quad = cv2.approxPolyDP(c, 0.02 * cv2.arcLength(c, True), True)
+        area = cv2.contourArea(quad)
+        if len(quad) == 4 and cv2.isContourConvex(quad) and area > best_area:
+            best, best_area = quad.reshape(4, 2).astype(np.float32), area
+    if best is None:
+        raise ImageError("no sheet of paper found (no four-sided contour covering 2 % of the image)")
+    corners = _order_corners(best)
+    side = 4 * size  # warp large, threshold, then reduce: thin strokes survive
+    target = np.float32([[0, 0], [side - 1, 0], [side - 1, side - 1], [0, side - 1]])
+    M = cv2.getPerspectiveTransform(corners, target)
+    sheet = cv2.warpPerspective(u8, M, (side, side), flags=cv2.INTER_LINEAR)
+    m = side // 20  # the sheet's own edge is no ink
+    sheet = sheet[m:-m, m:-m]
+    _, ink = cv2.threshold(sheet, 0, 255, cv2.THRESH_BINARY_INV + cv2.THRESH_OTSU)
+    ink = cv2.dilate(ink, np.ones((5, 5), np.uint8))
+    out = cv2.resize(ink, (size, size), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
+    # image -> sheet pixels of the output: the warp, the crop, the reduction
+    S = np.array([[size / (side - 2 * m), 0, 0], [0, size / (side - 2 * m), 0], [0, 0, 1]])
+    T = np.array([[1, 0, -m], [0, 1, -m], [0, 0, 1.0]])
+    return out, S @ T @ M
+
+
+def _order_corners(q: np.ndarray) -> np.ndarray:
+    """Top-left, top-right, bottom-right, bottom-left."""
+    s, d = q.sum(1), np.diff(q, axis=1).ravel()
+    return np.float32([q[np.argmin(s)], q[np.argmin(d)], q[np.argmax(s)], q[np.argmax(d)]])
+
+
+def network_input(img: np.ndarray, image_size: int, variable_size: bool) -> np.ndarray:
+    """White ink on dark at the network's scale: resized to ``image_size`` for a fixed-input
+    network, as it is for a variable-input one."""
+    img = ink_on_dark(img)
+    if variable_size:
+        return img.astype(np.float32)
+    h, w = img.shape
+    if h != w:  # pad to a square with the paper's level, keeping the aspect ratio
+        side = max(h, w)
+        paper = float(np.median(np.concatenate([img[0], img[-1], img[:, 0], img[:, -1]])))
+        square = np.full((side, side), paper, np.float32)
+        square[(side - h) // 2 : (side - h) // 2 + h, (side - w) // 2 : (side - w) // 2 + w] = img
+        img = square
+    interp = cv2.INTER_AREA if max(img.shape) > image_size else cv2.INTER_LINEAR
+    return cv2.resize(img, (image_size, image_size), interpolation=interp).astype(np.float32)

@@ -1,0 +1,74 @@
+"""``dmptools eval predict``: image files in, executable movements out.
+
+For each image: the predicted trajectory as CSV (``t, x, y``: seconds and pixels of the network
+input, x = column, y = row), the primitive as JSON (``spec`` loads with ``DMP.from_dict`` /
+``ALDMP.from_dict``, ``params`` in its layout) and an overlay PNG.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from dmptools.evaluation import figures
+from dmptools.evaluation.evaluate import EvaluationError
+from dmptools.evaluation.images import find_sheet, network_input, read_grey
+from dmptools.fileio import atomic_file
+from dmptools.primitives import DMP
+from dmptools.training.run import load_run
+
+PRIMITIVE_FORMAT = "dmptools-primitive"
+
+
+def trajectory(spec, params: np.ndarray, duration: float, dt: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+    """t (n,), y (n, d): a DMP over its own tau; a normalized AL-DMP over ``duration`` seconds with
+    the quintic schedule of 2.1.5."""
+    if isinstance(spec, DMP):
+        n = int(round(params[spec.n_dims * spec.n_basis] / spec.dt)) + 1
+        return np.arange(n) * spec.dt, spec.rollout(params, n)
+    t, y, _, _ = spec.execute(params, duration, dt)
+    return t, y
+
+
+def predict_images(run_dir: str | os.PathLike, images: Sequence[str | os.PathLike], out: str | os.PathLike,
+                   sheet: bool = False, duration: float = 3.0) -> list[dict]:
+    """Predicts a movement for every image file; writes ``<stem>.csv``, ``<stem>.json`` and
+    ``<stem>.png`` into ``out``. Every image is read and checked before anything is written."""
+    if not images:
+        raise EvaluationError("no image files given")
+    if not (np.isfinite(duration) and duration > 0):
+        raise EvaluationError(f"--duration must be positive, got {duration}")
+    run = load_run(run_dir)
+    size = run.model.image_size
+    inputs = []
+    for path in images:
+        grey = read_grey(path)
+        inputs.append(find_sheet(grey, size)[0] if sheet else network_input(grey, size, run.model.variable_size))
+    stems = [Path(p).stem for p in images]
+    if len(set(stems)) != len(stems):
+        raise EvaluationError("two images have the same name: their outputs would overwrite each other")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    results = []
+    for path, stem, x in zip(images, stems, inputs):
+        params = run.predict(x[None])[0]
+        t, y = trajectory(run.spec, params, duration)
+        buf = io.StringIO()
+        np.savetxt(buf, np.column_stack([t, y]), delimiter=",", header="t,x,y", comments="", fmt="%.6f")
+        doc = {"format": PRIMITIVE_FORMAT, "version": 1, "image": str(path), "run": str(run_dir),
+               "frame": f"pixels of the {x.shape[1]} x {x.shape[0]} network input, x = column, y = row (down)",
+               "sheet": sheet, "spec": run.spec.to_dict(), "params": params.tolist(),
+               "duration_s": float(t[-1])}
+        for name, content in ((f"{stem}.csv", buf.getvalue().encode()),
+                              (f"{stem}.json", (json.dumps(doc, indent=2) + "\n").encode())):
+            with atomic_file(out / name) as f:
+                f.write(content)
+        figures.write_png(figures.overlay_tile(x, None, y, tile=max(160, 4 * max(x.shape))), out / f"{stem}.png")
+        results.append({"image": str(path), "csv": str(out / f"{stem}.csv"), "n_points": len(t),
+                        "duration_s": float(t[-1])})
+    return results

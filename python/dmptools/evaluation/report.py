@@ -1,0 +1,208 @@
+"""``dmptools eval``: evaluate a run on a dataset and write errors.csv, summary.json, report.md and
+overlay.png into ``RUN/eval/<dataset name>/``; compare several runs with a t-test or ANOVA."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+from dmptools.digits.dataset import load_dataset
+from dmptools.evaluation import figures, legibility
+from dmptools.evaluation.evaluate import Evaluation, EvaluationError, digit_frame, evaluate
+from dmptools.evaluation.stats import anova_tukey, format_p, summarize, t_test
+from dmptools.fileio import atomic_file
+from dmptools.training.loop import file_sha256
+from dmptools.training.run import load_run
+
+
+def _write_text(path: Path, text: str) -> None:
+    with atomic_file(path) as f:
+        f.write(text.encode())
+
+
+@contextmanager
+def _output_dir(path: Path) -> Iterator[Path]:
+    """The output folder, created (or refused in one line) before any work; a folder this call
+    created is removed again if the work fails before anything is written into it."""
+    existed = path.exists()
+    _writable_dir(path)
+    try:
+        yield path
+    except BaseException:
+        if not existed and path.is_dir() and not any(path.iterdir()):
+            path.rmdir()
+        raise
+
+
+def _writable_dir(path: Path) -> Path:
+    if path.exists() and not path.is_dir():
+        raise EvaluationError(f"{path} exists and is not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise EvaluationError(f"cannot create {path}: {e.strerror}") from e
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise EvaluationError(f"{path} is not writable")
+    return path
+
+
+def errors_csv(ev: Evaluation, size: int | None = None) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow((["size"] if size is not None else []) + ["index", "label", "dtw_error_px"])
+    for j, label, e in zip(ev.index, ev.labels, ev.errors):
+        w.writerow(([size] if size is not None else []) + [int(j), int(label), f"{e:.6f}"])
+    return buf.getvalue()
+
+
+def _pm(s: dict) -> str:
+    return f"{s['mean']:.3f} ± {s['std']:.3f}"
+
+
+def overlay(ev: Evaluation, per_label: int = 4, tile: int = 160) -> np.ndarray:
+    """A grid: one row per digit, the first ``per_label`` samples, test path blue, predicted red."""
+    rows = [[figures.overlay_tile(ev.images[i], ev.targets[i], ev.predicted[i], tile) for i in pos]
+            for pos in figures.pick_per_label(ev.labels, per_label)]
+    return figures.grid(rows)
+
+
+def evaluate_run(run_dir: str | os.PathLike, data_path: str | os.PathLike, split: str = "test",
+                 sizes: Sequence[int] = (), legible: bool = True, threads: int = 0,
+                 progress: Callable[[int], None] | None = None, total: Callable[[int], None] | None = None) -> dict:
+    """Evaluates the run on the dataset's ``split`` and writes ``RUN/eval/<dataset stem>/``.
+
+    Returns the summary (also in summary.json). ``sizes``: the same test digits on test
+    backgrounds of each size as well. ``total(n)`` announces the number of progress steps.
+    """
+    run = load_run(run_dir)
+    data_path = Path(data_path)
+    data = load_dataset(data_path)
+    with _output_dir(Path(run_dir) / "eval" / data_path.stem) as out:
+        return _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, threads, progress, total)
+
+
+def _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, threads, progress, total) -> dict:
+    n = len(data.indices(split))
+    if total:
+        total(n * (1 + len(sizes)) + (n if legible else 0))
+    ev = evaluate(run, data, split, threads=threads, progress=progress)
+    summary = {"run": str(Path(run_dir).resolve()), "dataset": str(data_path.resolve()),
+               "dataset_sha256": file_sha256(data_path), "split": split, "step_px": 0.2,
+               "normalize": "lengths", "model": run.config["model"], "epoch": run.epoch,
+               "errors": summarize(ev.errors, ev.labels)}
+    if legible:
+        summary["legibility"] = _legibility(run, data, ev, out, progress)
+    by_size = {}
+    for size in sizes:
+        e = evaluate(run, data, split, size=int(size), threads=threads, progress=progress)
+        by_size[int(size)] = e
+    if by_size:
+        summary["sizes"] = {str(s): summarize(e.errors)["overall"] for s, e in by_size.items()}
+    _write_text(out / "errors.csv", errors_csv(ev))
+    if by_size:
+        _write_text(out / "sizes.csv", "".join(errors_csv(e, s) if i == 0 else errors_csv(e, s).split("\n", 1)[1]
+                                               for i, (s, e) in enumerate(by_size.items())))
+        figures.write_png(figures.grid([[figures.overlay_tile(e.images[i], e.targets[i], e.predicted[i])
+                                         for i in range(min(6, len(e.index)))] for e in by_size.values()]),
+                          out / "sizes.png")
+    figures.write_png(overlay(ev), out / "overlay.png")
+    _write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    _write_text(out / "report.md", report_md(summary))
+    summary["out"] = str(out)
+    return summary
+
+
+def _legibility(run, data, ev: Evaluation, out: Path, progress) -> dict:
+    """Shares of predicted and of test paths read as their true digit."""
+    frame_images, _ = digit_frame(data, ev.index[:1])
+    size = int(frame_images.shape[1])
+    clf = legibility.clean_classifier(size, cache=out.parent / f"legibility-classifier-{size}.pt")
+    shift = data.digit_offsets[ev.index] if data.digit_images is not None else np.zeros((len(ev.index), 2))
+    pred = legibility.read_as(clf, [p - o for p, o in zip(ev.predicted, shift)], size)
+    true = legibility.read_as(clf, [t - o for t, o in zip(ev.targets, shift)], size)
+    if progress:
+        progress(len(ev.index))
+    per = {str(int(k)): {"predicted": float((pred[ev.labels == k] == k).mean()),
+                         "test": float((true[ev.labels == k] == k).mean())} for k in np.unique(ev.labels)}
+    return {"predicted": float((pred == ev.labels).mean()), "test": float((true == ev.labels).mean()),
+            "by_label": per, "classifier": legibility.CLASSIFIER}
+
+
+def report_md(s: dict) -> str:
+    m = s["model"]
+    e = s["errors"]
+    lines = [f"# Evaluation of {m['model']} ({m['head']} head) on {Path(s['dataset']).name}, split {s['split']}", "",
+             f"Run `{s['run']}` (best epoch {s['epoch']}); DTW between the predicted and the test paths, both "
+             f"resampled every ~{s['step_px']} px of arc length, accumulated cost / (n + m), in pixels.", "",
+             "| digit | n | DTW error, px (mean ± std) | median | max |" + (" legible, predicted | legible, test |"
+                                                                             if "legibility" in s else ""),
+             "|---|---|---|---|---|" + ("---|---|" if "legibility" in s else "")]
+    leg = s.get("legibility", {})
+    for k, v in e.get("by_label", {}).items():
+        extra = (f" {100 * leg['by_label'][k]['predicted']:.1f} % | {100 * leg['by_label'][k]['test']:.1f} % |"
+                 if leg else "")
+        lines.append(f"| {k} | {v['n']} | {_pm(v)} | {v['median']:.3f} | {v['max']:.3f} |{extra}")
+    o = e["overall"]
+    extra = f" **{100 * leg['predicted']:.1f} %** | {100 * leg['test']:.1f} % |" if leg else ""
+    lines.append(f"| **all** | {o['n']} | **{_pm(o)}** | {o['median']:.3f} | {o['max']:.3f} |{extra}")
+    if leg:
+        lines += ["", "Legibility: each path drawn as a clean generated digit and read by a digit classifier "
+                  "trained on clean generated digits; the share read as its true digit."]
+    if "sizes" in s:
+        lines += ["", "## Input sizes (test digits on test backgrounds)", "", "| size | DTW error, px |", "|---|---|"]
+        lines += [f"| {k} x {k} | {_pm(v)} |" for k, v in s["sizes"].items()]
+        lines += ["", "![sizes](sizes.png)"]
+    lines += ["", "![overlay: test trajectory blue, predicted red](overlay.png)", ""]
+    return "\n".join(lines)
+
+
+def compare_runs(run_dirs: Sequence[str | os.PathLike], data_path: str | os.PathLike, split: str = "test",
+                 out: str | os.PathLike | None = None, names: Sequence[str] | None = None, threads: int = 0,
+                 progress: Callable[[int], None] | None = None) -> dict:
+    """Errors of every run on the same samples, then a t-test (two runs) or ANOVA with Tukey's HSD
+    (three or more); written as compare.md and compare.json into ``out``."""
+    if len(run_dirs) < 2:
+        raise EvaluationError("compare needs at least two runs")
+    data_path = Path(data_path)
+    data = load_dataset(data_path)
+    names = list(names) if names else [Path(r).name for r in run_dirs]
+    if len(set(names)) != len(names):
+        names = [str(r) for r in run_dirs]
+    with _output_dir(Path(out) if out is not None else Path(f"comparison-{data_path.stem}")) as out:
+        errors = {}
+        for name, r in zip(names, run_dirs):
+            errors[name] = evaluate(load_run(r), data, split, threads=threads, progress=progress).errors
+        if len(errors) == 2:
+            a, b = names
+            test = t_test(errors[a], errors[b])
+        else:
+            test = anova_tukey(errors)
+        result = {"dataset": str(data_path.resolve()), "split": split, "runs": dict(zip(names, map(str, run_dirs))),
+                  "errors": {k: summarize(v)["overall"] for k, v in errors.items()}, "test": test}
+        _write_text(out / "compare.json", json.dumps(result, indent=2) + "\n")
+        _write_text(out / "compare.md", compare_md(result))
+    result["out"] = str(out)
+    return result
+
+
+def compare_md(r: dict) -> str:
+    lines = [f"# Comparison on {Path(r['dataset']).name}, split {r['split']}", "",
+             "| run | n | DTW error, px (mean ± std) |", "|---|---|---|"]
+    lines += [f"| {k} | {v['n']} | {_pm(v)} |" for k, v in r["errors"].items()]
+    t = r["test"]
+    lines.append("")
+    if "t" in t:
+        lines.append(f"Two-sample t-test: t({t['df']}) = {t['t']:.2f}, {format_p(t['p'])}")
+    else:
+        lines += [f"One-way ANOVA: F({t['df_between']}, {t['df_within']}) = {t['F']:.2f}, {format_p(t['p'])}", "",
+                  "| a | b | mean difference (a - b), px | 95 % interval | Tukey HSD |", "|---|---|---|---|---|"]
+        lines += [f"| {p['a']} | {p['b']} | {p['mean_difference']:.3f} | [{p['ci95'][0]:.3f}, {p['ci95'][1]:.3f}] | "
+                  f"{format_p(p['p'])} |" for p in t["pairs"]]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,266 @@
+"""`dmptools eval`: reports, statistics against scipy.stats, legibility, sizes, predictions from files."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import cv2
+import numpy as np
+import pytest
+from scipy import stats
+from typer.testing import CliRunner
+
+from dmptools import ALDMP, DMP
+from dmptools.cli import app
+from dmptools.digits import DigitSettings, generate_digits, load_dataset
+from dmptools.digits.backgrounds import background_bank
+from dmptools.evaluation import (EvaluationError, anova_tukey, compare_runs, dtw_distance, evaluate, evaluate_run,
+                                 resample_arc_length, summarize, t_test)
+from dmptools.evaluation import legibility
+from dmptools.evaluation.images import ImageError, find_sheet, ink_on_dark, network_input, read_grey
+from dmptools.evaluation.predict import predict_images
+from dmptools.training import TrainConfig, load_run, train
+
+
+@pytest.fixture(scope="module")
+def small_classifier():
+    """A quicker legibility classifier for the tests (its own accuracy is tested below)."""
+    saved = dict(legibility.CLASSIFIER)
+    legibility.CLASSIFIER.update(n_per_digit=100, epochs=10)
+    yield
+    legibility.CLASSIFIER.clear()
+    legibility.CLASSIFIER.update(saved)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """Two cimednet runs and a vimednet run on 12 digits per class (and the dataset)."""
+    root = tmp_path_factory.mktemp("eval")
+    data = root / "digits.npz"
+    generate_digits(DigitSettings(n_per_digit=20, seed=9)).save(data)
+    out = {}
+    for name, cfg in {"a": dict(model="cimednet", epochs=2), "b": dict(model="cimednet", epochs=3),
+                      "v": dict(model="vimednet", epochs=1)}.items():
+        train(TrainConfig(data=str(data), threads=1, **cfg), root / name)
+        out[name] = root / name
+    return data, out
+
+
+def test_evaluate_run_writes_the_report(runs, small_classifier):
+    data_path, r = runs
+    summary = evaluate_run(r["a"], data_path, "test", threads=1)
+    out = r["a"] / "eval" / "digits"
+    with open(out / "errors.csv") as f:
+        rows = list(csv.DictReader(f))
+    data = load_dataset(data_path)
+    test = data.indices("test")
+    assert [int(x["index"]) for x in rows] == test.tolist()
+    errors = np.array([float(x["dtw_error_px"]) for x in rows])
+    assert np.all(errors > 0) and np.array_equal([int(x["label"]) for x in rows], data.labels[test])
+    s = json.loads((out / "summary.json").read_text())
+    assert s["errors"]["overall"]["mean"] == pytest.approx(errors.mean(), abs=1e-6)
+    assert s["errors"]["overall"]["std"] == pytest.approx(errors.std(ddof=1), abs=1e-6)
+    assert set(s["errors"]["by_label"]) == {str(k) for k in range(10)}
+    assert 0.0 <= s["legibility"]["predicted"] <= 1.0 and s["legibility"]["test"] > 0.7
+    report = (out / "report.md").read_text()
+    assert f"{errors.mean():.3f} ± {errors.std(ddof=1):.3f}" in report and "overlay.png" in report
+    img = cv2.imread(str(out / "overlay.png"))
+    per_digit = min(4, int(np.bincount(data.labels[test]).max()))
+    assert img.shape == (10 * 160, per_digit * 160, 3)
+    # the DTW error of a sample is that of its prediction against its trajectory, recomputed here
+    run = load_run(r["a"])
+    j = int(test[0])
+    params = run.predict(data.images[j : j + 1])
+    y = run.spec.rollout(params, len(data.trajectories[j]))[0]
+    direct = dtw_distance(resample_arc_length(y), resample_arc_length(data.trajectories[j]))
+    assert errors[0] == pytest.approx(direct, rel=1e-5)
+    assert summary["out"] == str(out)
+
+
+def test_sizes_for_variable_input_networks(runs, small_classifier):
+    data_path, r = runs
+    s = evaluate_run(r["v"], data_path, "test", sizes=(60, 120), legible=False, threads=1)
+    assert set(s["sizes"]) == {"60", "120"}
+    with open(r["v"] / "eval" / "digits" / "sizes.csv") as f:
+        rows = list(csv.DictReader(f))
+    n = len(load_dataset(data_path).indices("test"))
+    assert len(rows) == 2 * n and {int(x["size"]) for x in rows} == {60, 120}
+    assert cv2.imread(str(r["v"] / "eval" / "digits" / "sizes.png")).shape[0] == 2 * 160
+    with pytest.raises(EvaluationError, match="fixed input size"):
+        evaluate(load_run(r["a"]), load_dataset(data_path), size=80)
+
+
+def test_composited_targets_follow_the_digits(runs):
+    data_path, r = runs
+    ev = evaluate(load_run(r["v"]), load_dataset(data_path), size=100)
+    assert ev.images.shape[1:] == (100, 100)
+    for img, t in zip(ev.images[:5], ev.targets[:5]):
+        x, y = np.round(t).astype(int).T
+        assert img[y, x].mean() > 0.5  # the pen path lies on the pasted digit's ink
+
+
+def test_statistics_agree_with_scipy():
+    rng = np.random.default_rng(0)
+    a, b, c = rng.normal(1.0, 0.2, 50), rng.normal(1.2, 0.3, 60), rng.normal(1.1, 0.2, 40)
+    t = t_test(a, b)
+    ref = stats.ttest_ind(a, b)
+    assert t["t"] == pytest.approx(ref.statistic) and t["p"] == pytest.approx(ref.pvalue) and t["df"] == 108
+    res = anova_tukey({"a": a, "b": b, "c": c})
+    f = stats.f_oneway(a, b, c)
+    assert res["F"] == pytest.approx(f.statistic) and res["p"] == pytest.approx(f.pvalue)
+    assert (res["df_between"], res["df_within"]) == (2, 147)
+    hsd = stats.tukey_hsd(a, b, c)
+    ab = next(p for p in res["pairs"] if (p["a"], p["b"]) == ("a", "b"))
+    assert ab["p"] == pytest.approx(hsd.pvalue[0, 1]) and ab["mean_difference"] == pytest.approx(a.mean() - b.mean())
+    s = summarize(np.r_[a, b], np.r_[np.zeros(50), np.ones(60)])
+    assert s["by_label"]["1"]["mean"] == pytest.approx(b.mean()) and s["overall"]["n"] == 110
+    with pytest.raises(ValueError, match="three groups"):
+        anova_tukey({"a": a, "b": b})
+    with pytest.raises(ValueError, match="non-empty"):
+        summarize([])
+
+
+def test_compare_two_and_three_runs(runs, tmp_path):
+    data_path, r = runs
+    two = compare_runs([r["a"], r["b"]], data_path, out=tmp_path / "two", threads=1)
+    ea = evaluate(load_run(r["a"]), load_dataset(data_path)).errors
+    eb = evaluate(load_run(r["b"]), load_dataset(data_path)).errors
+    assert two["test"]["t"] == pytest.approx(stats.ttest_ind(ea, eb).statistic)
+    md = (tmp_path / "two" / "compare.md").read_text()
+    assert f"t({len(ea) + len(eb) - 2}) = " in md
+    three = compare_runs([r["a"], r["b"], r["v"]], data_path, out=tmp_path / "three", threads=1)
+    assert len(three["test"]["pairs"]) == 3 and "Tukey" in (tmp_path / "three" / "compare.md").read_text()
+    assert json.loads((tmp_path / "three" / "compare.json").read_text())["test"]["df_between"] == 2
+    with pytest.raises(EvaluationError, match="at least two"):
+        compare_runs([r["a"]], data_path, out=tmp_path / "one")
+
+
+def test_legibility_classifier_reads_clean_digits():
+    """With its real settings, the classifier reads the test trajectories of s-MNIST as their digits."""
+    clf = legibility.clean_classifier(40)
+    data = generate_digits(DigitSettings(n_per_digit=20, seed=77))
+    read = legibility.read_as(clf, data.trajectories, 40)
+    assert (read == data.labels).mean() > 0.95
+
+
+def test_bad_inputs_give_clear_errors(runs, tmp_path, small_classifier):
+    data_path, r = runs
+    run = load_run(r["a"])
+    bigger = tmp_path / "big.npz"
+    generate_digits(DigitSettings(n_per_digit=3, image_size=48, seed=1)).save(bigger)
+    with pytest.raises(EvaluationError, match="takes 40 x 40"):
+        evaluate(run, load_dataset(bigger))
+    al = tmp_path / "al"
+    (al / "x").mkdir(parents=True)
+    with pytest.raises(ValueError, match="no config.json"):
+        evaluate_run(al / "x", data_path)
+    train_only = tmp_path / "train-only.npz"
+    generate_digits(DigitSettings(n_per_digit=10, only_split="train", seed=1)).save(train_only)
+    with pytest.raises(EvaluationError, match="no 'test' samples"):
+        evaluate_run(r["a"], train_only)
+    assert not (r["a"] / "eval" / "train-only").exists()  # nothing left behind
+    runner = CliRunner()
+    res = runner.invoke(app, ["eval", str(r["a"]), "--data", str(tmp_path / "missing.npz")])
+    assert res.exit_code == 1 and "no dataset file" in res.output
+
+
+def test_cli_eval_and_compare(runs, tmp_path, small_classifier):
+    data_path, r = runs
+    runner = CliRunner()
+    res = runner.invoke(app, ["eval", str(r["b"]), "--data", str(data_path), "--threads", "1"])
+    assert res.exit_code == 0, res.output
+    assert "DTW error" in res.output and (r["b"] / "eval" / "digits" / "report.md").is_file()
+    res = runner.invoke(app, ["eval", "compare", str(r["a"]), str(r["b"]), "--data", str(data_path),
+                              "--out", str(tmp_path / "cmp")])
+    assert res.exit_code == 0, res.output
+    assert "Two-sample t-test" in res.output and (tmp_path / "cmp" / "compare.json").is_file()
+
+
+def _photo(digit_image: np.ndarray, size: int = 240, angle: float = 20.0) -> np.ndarray:
+    """A grey photo: a textured test background and a rotated white sheet with a dark digit."""
+    bg = (background_bank("test", size)[3] * 255).astype(np.uint8)
+    side = size // 2
+    sheet = np.full((side, side), 235, np.uint8)
+    inner = side - side // 6
+    dig = cv2.resize(digit_image, (inner, inner))
+    o = (side - inner) // 2
+    sheet[o : o + inner, o : o + inner] = np.clip(235 - dig * 220, 0, 255).astype(np.uint8)
+    M = cv2.getRotationMatrix2D((side / 2, side / 2), angle, 1.0)
+    M[:, 2] += [(size - side) / 2, (size - side) / 2]
+    warped = cv2.warpAffine(sheet, M, (size, size), borderValue=0)
+    mask = cv2.warpAffine(np.full_like(sheet, 255), M, (size, size), borderValue=0)
+    return np.where(mask > 0, warped, bg)
+
+
+def test_find_sheet_in_a_photo():
+    data = generate_digits(DigitSettings(digits=(3,), n_per_digit=2, seed=1))
+    photo = _photo(data.images[0]).astype(np.float32) / 255
+    sheet, M = find_sheet(photo, 40)
+    assert sheet.shape == (40, 40)
+    # the warped sheet shows the digit where the dataset image has it
+    ref = cv2.resize(data.images[0], (40, 40))
+    inner = cv2.resize(sheet[3:37, 3:37], (40, 40))  # the sheet crop includes a margin
+    assert np.corrcoef(inner.ravel(), ref.ravel())[0, 1] > 0.5
+    with pytest.raises(ImageError, match="no sheet"):
+        find_sheet(np.zeros((100, 100), np.float32), 40)
+
+
+def test_predict_from_image_files(runs, tmp_path):
+    data_path, r = runs
+    data = generate_digits(DigitSettings(digits=(2,), n_per_digit=2, seed=3))
+    files = {}
+    for name, img in {"small": np.clip(255 - data.images[0] * 255, 0, 255),  # dark ink on white, 40 px
+                      "wide": cv2.resize(np.clip(data.images[1] * 255, 0, 255), (90, 60)),  # white on dark
+                      "photo": _photo(data.images[0])}.items():
+        files[name] = tmp_path / f"{name}.png"
+        cv2.imwrite(str(files[name]), img.astype(np.uint8))
+    cv2.imwrite(str(tmp_path / "photo2.jpg"), _photo(data.images[1]))
+    out = tmp_path / "pred"
+    res = predict_images(r["a"], [files["small"], files["wide"]], out)
+    assert len(res) == 2
+    t_xy = np.loadtxt(out / "small.csv", delimiter=",", skiprows=1)
+    doc = json.loads((out / "small.json").read_text())
+    spec = DMP.from_dict(doc["spec"])
+    y = spec.rollout(np.array(doc["params"]), len(t_xy))
+    assert np.allclose(t_xy[:, 1:], y, atol=1e-5) and t_xy[1, 0] == pytest.approx(0.01)
+    assert cv2.imread(str(out / "small.png")) is not None
+    sheet = predict_images(r["a"], [files["photo"], tmp_path / "photo2.jpg"], tmp_path / "sheet", sheet=True)
+    assert sheet[0]["n_points"] > 10
+    runner = CliRunner()
+    res = runner.invoke(app, ["eval", "predict", "--run", str(r["v"]), str(files["wide"]), "--out",
+                              str(tmp_path / "cli")])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "cli" / "wide.json").is_file()
+    # bad files: nothing written
+    (tmp_path / "empty.png").write_bytes(b"")
+    (tmp_path / "junk.png").write_bytes(b"not an image at all")
+    for bad, message in ((tmp_path / "empty.png", "empty"), (tmp_path / "junk.png", "not a readable image"),
+                         (tmp_path / "none.png", "no image file")):
+        with pytest.raises(ImageError, match=message):
+            predict_images(r["a"], [files["small"], bad], tmp_path / "bad")
+    assert not (tmp_path / "bad").exists()
+    res = runner.invoke(app, ["eval", "predict", "--run", str(tmp_path), str(files["small"])])
+    assert res.exit_code == 1 and "no config.json" in res.output
+
+
+def test_aldmp_runs_predict_with_the_quintic_schedule(tmp_path):
+    from dmptools.evaluation.predict import trajectory
+
+    spec = ALDMP()
+    p = np.zeros(spec.n_params)
+    p[50:52], p[52:54] = [30, 30], [10, 10]  # goal, start
+    t, y = trajectory(spec, p, duration=2.0)
+    assert t[-1] == pytest.approx(2.0) and np.allclose(y[0], [10, 10]) and np.abs(y[-1] - [30, 30]).max() < 0.5
+
+
+def test_image_conversion():
+    img = np.full((30, 50), 0.9, np.float32)
+    img[10:20, 20:30] = 0.1  # dark ink on light paper
+    x = ink_on_dark(img)
+    assert x[15, 25] == pytest.approx(0.9) and x[0, 0] == pytest.approx(0.1)
+    sq = network_input(img, 40, variable_size=False)
+    assert sq.shape == (40, 40) and sq[0, 0] == pytest.approx(0.1, abs=1e-6)
+    assert network_input(img, 40, variable_size=True).shape == (30, 50)
+    with pytest.raises(ImageError, match="no image file"):
+        read_grey("/nonexistent.png")
