@@ -6,19 +6,26 @@
 Both use the Euclidean local cost and the full table (``dtaidistance.dtw_ndim.distance_fast`` with
 ``inner_dist="euclidean"``; dmptools ``normalize="none"`` returns the same number, checked here).
 One thread: dtaidistance called pair by pair (its C loop; the call overhead is ~1 % of a pair);
-two threads: dtaidistance over a thread pool (its C function releases the GIL; checked by the
-scaling printed) against ``dtw_distances(..., threads=2)``. Best of ``--repeats``.
+two threads: dtaidistance in two worker processes (its C function holds the GIL, so threads do not
+help it; the scaling of a thread pool is printed too) against ``dtw_distances(..., threads=2)``.
+Best of ``--repeats``.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
 
 from dmptools.evaluation import dtw_distances
+
+
+def _dtai_chunk(pairs) -> list[float]:
+    from dtaidistance import dtw_ndim
+
+    return [dtw_ndim.distance_fast(x, y, inner_dist="euclidean") for x, y in pairs]
 
 
 def paths(rng: np.random.Generator, n_pairs: int) -> tuple[list, list]:
@@ -56,8 +63,12 @@ def main() -> None:
         if threads == 1:
             t_ref, ref = best_of(args.repeats, lambda: np.array([dtai(x, y) for x, y in zip(a, b)]))
         else:
+            chunks = [list(zip(a[i::threads], b[i::threads])) for i in range(threads)]
+            with ProcessPoolExecutor(threads) as pool:
+                list(pool.map(_dtai_chunk, [c[:2] for c in chunks]))  # start the workers
+                t_ref, _ = best_of(args.repeats, lambda c=chunks, p=pool: list(p.map(_dtai_chunk, c)))
             with ThreadPoolExecutor(threads) as pool:
-                t_ref, _ = best_of(args.repeats, lambda: np.array(list(pool.map(dtai, a, b, chunksize=64))))
+                t_threads, _ = best_of(1, lambda p=pool: list(p.map(dtai, a, b)))
         t_ours, ours = best_of(args.repeats, lambda t=threads: dtw_distances(a, b, normalize="none", threads=t))
         rows.append((threads, t_ours, t_ref))
         err = np.abs(ours - ref).max() / np.abs(ref).max()
@@ -68,7 +79,8 @@ def main() -> None:
     for threads, t_ours, t_ref in rows:
         print(f"| {threads} | {t_ours:.3f} | {t_ref:.3f} | {1e9 * t_ours * threads / cells:.2f} | {t_ref / t_ours:.2f}x |")
     t1, t2 = rows[0][1], rows[1][1]
-    print(f"\ndmptools 2 threads vs 1: {t1 / t2:.2f}x; dtaidistance: {rows[0][2] / rows[1][2]:.2f}x")
+    print(f"\ndmptools 2 threads vs 1: {t1 / t2:.2f}x; dtaidistance 2 processes vs 1: {rows[0][2] / rows[1][2]:.2f}x, "
+          f"2 threads vs 1: {rows[0][2] / t_threads:.2f}x (it holds the GIL)")
     t_path, _ = best_of(args.repeats, lambda: dtw_distances(a, b, normalize="path", threads=1))
     print(f"path-mean normalisation (counts the path's cells too), 1 thread: {t_path:.3f} s")
 
