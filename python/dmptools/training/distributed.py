@@ -39,6 +39,11 @@ class World:
         dist.all_reduce(t)
         return t.cpu().tolist()
 
+    def barrier(self) -> None:
+        """Waits for every rank (before the process group is taken down)."""
+        if self.size > 1:
+            dist.barrier()
+
     def gather(self, value: int) -> list[int]:
         """An integer of every rank, in rank order (a tensor all-gather: nothing is unpickled)."""
         if self.size == 1:

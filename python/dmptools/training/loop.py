@@ -346,7 +346,9 @@ def train(config: TrainConfig | None, out: str | os.PathLike, resume: bool = Fal
         if world.main:
             check_run_dir(out, resume)
         loop = _Loop(config, out, resume, world, device, log if (log and world.main) else (lambda _msg: None))
-        return {**loop.run(progress if world.main else None), "rank": world.rank}
+        summary = loop.run(progress if world.main else None)
+        world.barrier()  # rank 0 has written the run; no process leaves while another still talks
+        return {**summary, "rank": world.rank}
     except CheckpointError as e:
         raise RunError(str(e)) from e
     finally:
