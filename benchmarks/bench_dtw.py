@@ -1,6 +1,6 @@
 """DTW of 3,000 pairs of ~500-point paths: dmptools' C++ core against dtaidistance's C library.
 
-    pip install dtaidistance        # benchmark-only dependency
+    pip install dtaidistance        # benchmark-only dependency (or: pip install ".[bench]")
     python benchmarks/bench_dtw.py [--pairs 3000] [--repeats 3]
 
 Both use the Euclidean local cost and the full table (``dtaidistance.dtw_ndim.distance_fast`` with

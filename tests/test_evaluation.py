@@ -160,9 +160,25 @@ def test_bad_inputs_give_clear_errors(runs, tmp_path, small_classifier):
     with pytest.raises(EvaluationError, match="no 'test' samples"):
         evaluate_run(r["a"], train_only)
     assert not (r["a"] / "eval" / "train-only").exists()  # nothing left behind
+    # a dataset whose DMPs integrate differently from the run's
+    other = load_dataset(data_path)
+    other.manifest = {**other.manifest, "dmp_spec": {**other.manifest["dmp_spec"], "alpha_z": 25.0, "beta_z": 6.25}}
+    other.save(tmp_path / "other-spec.npz")
+    with pytest.raises(EvaluationError, match="alpha_z"):
+        evaluate_run(r["a"], tmp_path / "other-spec.npz")
+    assert not (r["a"] / "eval" / "other-spec").exists()
+    # a run whose model file is gone
+    import shutil
+
+    shutil.copytree(r["a"], tmp_path / "no-model", ignore=shutil.ignore_patterns("*.pt", "eval"))
+    with pytest.raises(ValueError, match="no checkpoint"):
+        evaluate_run(tmp_path / "no-model", data_path)
+    assert not (tmp_path / "no-model" / "eval").exists()
     runner = CliRunner()
     res = runner.invoke(app, ["eval", str(r["a"]), "--data", str(tmp_path / "missing.npz")])
     assert res.exit_code == 1 and "no dataset file" in res.output
+    res = runner.invoke(app, ["eval", str(tmp_path / "no-model"), "--data", str(data_path)])
+    assert res.exit_code == 1 and "no checkpoint" in res.output
 
 
 def test_cli_eval_and_compare(runs, tmp_path, small_classifier):
