@@ -26,3 +26,18 @@ def atomic_file(path: str | os.PathLike) -> Iterator[BinaryIO]:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def writable_dir(path: str | os.PathLike, error: type[Exception] = ValueError) -> Path:
+    """Creates the folder ``path`` if needed and checks that it can be written, before any work;
+    raises ``error`` with a one-line reason otherwise."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise error(f"{path} exists and is not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise error(f"cannot create {path}: {e.strerror}") from e
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise error(f"{path} is not writable")
+    return path

@@ -17,7 +17,7 @@ from dmptools.digits.dataset import load_dataset
 from dmptools.evaluation import figures, legibility
 from dmptools.evaluation.evaluate import Evaluation, EvaluationError, digit_frame, evaluate
 from dmptools.evaluation.stats import anova_tukey, format_p, summarize, t_test
-from dmptools.fileio import atomic_file
+from dmptools.fileio import atomic_file, writable_dir
 from dmptools.training.loop import file_sha256
 from dmptools.training.run import load_run
 
@@ -32,25 +32,13 @@ def _output_dir(path: Path) -> Iterator[Path]:
     """The output folder, created (or refused in one line) before any work; a folder this call
     created is removed again if the work fails before anything is written into it."""
     existed = path.exists()
-    _writable_dir(path)
+    writable_dir(path, EvaluationError)
     try:
         yield path
     except BaseException:
         if not existed and path.is_dir() and not any(path.iterdir()):
             path.rmdir()
         raise
-
-
-def _writable_dir(path: Path) -> Path:
-    if path.exists() and not path.is_dir():
-        raise EvaluationError(f"{path} exists and is not a directory")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise EvaluationError(f"cannot create {path}: {e.strerror}") from e
-    if not os.access(path, os.W_OK | os.X_OK):
-        raise EvaluationError(f"{path} is not writable")
-    return path
 
 
 def errors_csv(ev: Evaluation, size: int | None = None) -> str:

@@ -27,7 +27,7 @@ import torch
 import dmptools
 from dmptools import nets
 from dmptools.digits.dataset import load_dataset
-from dmptools.fileio import atomic_file
+from dmptools.fileio import atomic_file, writable_dir
 from dmptools.training.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from dmptools.training.config import TrainConfig
 from dmptools.training.data import TrainingData
@@ -103,12 +103,7 @@ def check_run_dir(out: Path, resume: bool) -> None:
             raise RunError(f"cannot resume {out}: it has no config.json")
     elif out.is_dir() and any((out / n).exists() for n in ("config.json", "last.pt", "best.pt")):
         raise RunError(f"{out} already holds a run: pass --resume to continue it, or choose another --out")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise RunError(f"cannot create the run directory {out}: {e.strerror}") from e
-    if not os.access(out, os.W_OK | os.X_OK):
-        raise RunError(f"the run directory {out} is not writable")
+    writable_dir(out, RunError)
 
 
 def read_run_config(run: Path) -> dict:
