@@ -105,3 +105,55 @@ def test_timing_levels_the_holder():
     # a release posture that is already level cannot have a positive t_r: the bound is taken, tilt remains
     t_r, tilt = throw_timing(np.array([0.5, 0.5, 0.5]), yd_r, arm.holder_up)
     assert t_r == pytest.approx(0.15) and abs(tilt) > 0.1
+
+
+def test_release_solution_hits_the_target_within_limits():
+    from dmptools.throwing.release import ALPHA_RANGE, solve_release
+
+    arm = Arm()
+    rng = np.random.default_rng(5)
+    targets = np.column_stack([rng.uniform(1.5, 4.5, 30), rng.uniform(0.0, 2.0, 30)])
+    r = solve_release(arm, targets)
+    assert r.found.all()
+    assert arm.within_limits(r.q).all()
+    assert np.all((r.alpha >= ALPHA_RANGE[0] - 1e-12) & (r.alpha <= ALPHA_RANGE[1] + 1e-12))
+    # the joint velocities move the ball with the release velocity, which flies into the target
+    v = np.einsum("bij,bj->bi", arm.jacobian(r.q), r.qd)
+    assert np.allclose(v, r.v0[:, None] * np.column_stack([np.cos(r.alpha_r), np.sin(r.alpha_r)]), atol=1e-9)
+    assert np.allclose(height_at(arm.fk(r.q), v, targets[:, 0]), targets[:, 1], atol=1e-9)
+    assert np.allclose(r.cost, ((r.qd / np.asarray(arm.qd_max)) ** 2).sum(1))
+
+
+def test_release_is_as_good_as_a_scipy_multistart():
+    """(3.24) is not convex; the grid-seeded batched solver finds the minimum that 30 random
+    L-BFGS-B starts find."""
+    import torch
+    from scipy.optimize import minimize
+
+    from dmptools.throwing.release import ALPHA_RANGE, _evaluate, solve_release
+
+    arm = Arm()
+    rng = np.random.default_rng(0)
+    targets = np.column_stack([rng.uniform(1.5, 4.5, 4), rng.uniform(0.0, 2.0, 4)])
+    ours = solve_release(arm, targets).cost
+
+    def f(x, tg):
+        c = _evaluate(arm, torch.tensor(x[None, :3]), torch.tensor(x[None, 3]), torch.tensor(tg[None]))[0].item()
+        return c if np.isfinite(c) else 1e6
+
+    bounds = list(zip(arm.q_min, arm.q_max)) + [ALPHA_RANGE]
+    for tg, c in zip(targets, ours):
+        best = min(minimize(f, np.array([rng.uniform(lo, hi) for lo, hi in bounds]), args=(tg,), method="L-BFGS-B",
+                            bounds=bounds).fun for _ in range(30))
+        assert c <= best * (1 + 1e-3), (c, best)
+
+
+def test_release_refuses_bad_targets():
+    from dmptools.throwing.release import solve_release
+
+    with pytest.raises(ValueError, match="targets"):
+        solve_release(Arm(), np.array([[1.0, np.nan]]))
+    with pytest.raises(ValueError, match="targets"):
+        solve_release(Arm(), np.zeros((3, 3)))
+    r = solve_release(Arm(), np.array([[-2.0, 0.5]]))  # behind the robot: no throw
+    assert not r.found[0]
