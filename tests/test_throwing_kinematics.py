@@ -13,9 +13,10 @@ def test_forward_kinematics_of_known_postures():
     arm = Arm()
     up = arm.fk([0.0, 0.0, 0.0])
     assert np.allclose(up, [0.0, arm.shoulder_height + arm.reach])
-    forward = arm.fk([np.pi / 2, 0.0, 0.0])  # the whole arm horizontal, pointing at the target
+    forward = arm.fk([-np.pi / 2, 0.0, 0.0])  # the whole arm horizontal, pointing at the target
     assert np.allclose(forward, [arm.reach, arm.shoulder_height])
-    elbow = arm.joints([np.pi / 2, -np.pi / 2, 0.0])  # forearm and hand straight up again
+    assert np.allclose(arm.fk([np.pi / 2, 0.0, 0.0]), [-arm.reach, arm.shoulder_height])  # positive: back
+    elbow = arm.joints([-np.pi / 2, np.pi / 2, 0.0])  # forearm and hand straight up again
     assert np.allclose(elbow[1], [arm.links[0], arm.shoulder_height])
     assert np.allclose(elbow[3], [arm.links[0], arm.shoulder_height + arm.links[1] + arm.links[2]])
 

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import typer
 
-app = typer.Typer(help="Generate datasets: synthetic digits (s-MNIST and variants) and the a-MNIST import.",
+app = typer.Typer(help="Generate datasets: synthetic digits (s-MNIST and variants), the a-MNIST import, "
+                  "and robot ball throws.",
                   no_args_is_help=True)
 
 
@@ -78,9 +80,29 @@ def amnist(
         typer.echo(f"preview: {write_preview(data, preview)}")
 
 
-def _summary(data, path: Path) -> str:
-    import numpy as np
+@app.command("throwing")
+def throwing(
+    out: Path = typer.Option(..., "--out", help="Dataset file to write (.npz); written atomically."),
+    per_metre: int = typer.Option(48, "--per-metre", min=1, help="Targets per metre in distance and height (3.4.1)."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the train / validation / test split."),
+    preview: Path = typer.Option(None, "--preview", help="Also write a PNG like Fig. 3.4 / 3.5."),
+) -> None:
+    """Kinematic ball throws at a grid of targets (3.4.1), each encoded as a 67-parameter DMP."""
+    from dmptools.throwing.dataset import generate_dataset
+    from dmptools.throwing.figures import write_dataset_figure
 
+    with typer.progressbar(length=1, label="solving releases, timing and fitting throws") as bar:
+        data = generate_dataset(per_metre=per_metre, seed=seed)
+        bar.update(1)
+    path = data.save(out)
+    typer.echo(f"wrote {path}: {len(data)} executable throws of {data.manifest['targets_asked']} targets "
+               f"(rejected: {data.manifest['rejected']}); DMP fit error max {data.dmp_error.max():.2e} rad, "
+               f"median {float(np.median(data.dmp_error)):.2e} rad")
+    if preview:
+        typer.echo(f"preview: {write_dataset_figure(data, preview)}")
+
+
+def _summary(data, path: Path) -> str:
     counts = {name: int((data.split == code).sum()) for name, code in (("train", 0), ("val", 1), ("test", 2))}
     return (f"wrote {path}: {len(data)} samples, images {data.images.shape[1]}x{data.images.shape[2]}, "
             f"splits {counts}; fit error max (median) px: DMP {data.dmp_error.max():.2f} ({np.median(data.dmp_error):.2f}), "

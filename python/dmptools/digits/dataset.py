@@ -194,6 +194,41 @@ def write_npz_atomic(path: str | os.PathLike, arrays: dict[str, np.ndarray]) -> 
     return path
 
 
+def read_npz(path: str | os.PathLike, fmt: str, version: int, required, optional=(), kind: str = "dataset",
+             error: type[Exception] = None) -> tuple[dict, dict]:
+    """Reads a file written by :func:`write_npz_atomic` with a JSON ``manifest``: checks the format
+    name and version and that the ``required`` arrays are there. Returns (arrays, manifest).
+
+    Raises FileNotFoundError for a missing file and ``error`` (DatasetError) naming the file for
+    anything else: empty, truncated, foreign, pickled, another version.
+    """
+    error = error or DatasetError
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no {kind} file at {path}")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            names = set(z.files)
+            if "manifest" not in names:
+                raise error(f"{path} is not a {fmt} {kind} (no manifest)")
+            manifest = json.loads(bytes(z["manifest"]).decode())
+            if not isinstance(manifest, dict):
+                raise error(f"{path} is not a {fmt} {kind} (its manifest is not a JSON object)")
+            if manifest.get("format") != fmt:
+                raise error(f"{path} holds format {manifest.get('format')!r}, expected {fmt!r}")
+            if manifest.get("version") != version:
+                raise error(f"{path} is format version {manifest.get('version')!r}; this dmptools reads version {version}")
+            missing = set(required) - names
+            if missing:
+                raise error(f"{path} lacks arrays {sorted(missing)}")
+            arrays = {name: z[name] for name in (*required, *optional) if name in names}
+    except error:
+        raise
+    except (zipfile.BadZipFile, OSError, ValueError, KeyError, EOFError, json.JSONDecodeError) as e:
+        raise error(f"{path} is not a readable {fmt} {kind}: {e}") from e
+    return arrays, manifest
+
+
 def load_dataset(path: str | os.PathLike) -> DigitDataset:
     """Loads and validates a dataset written by :meth:`DigitDataset.save`.
 
@@ -201,29 +236,7 @@ def load_dataset(path: str | os.PathLike) -> DigitDataset:
     dmptools digit dataset of this format version (empty, truncated, foreign, pickled, other
     version, inconsistent shapes).
     """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no dataset file at {path}")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            names = set(z.files)
-            if "manifest" not in names:
-                raise DatasetError(f"{path} is not a dmptools digit dataset (no manifest)")
-            manifest = json.loads(bytes(z["manifest"]).decode())
-            if not isinstance(manifest, dict):
-                raise DatasetError(f"{path} is not a dmptools digit dataset (its manifest is not a JSON object)")
-            if manifest.get("format") != FORMAT:
-                raise DatasetError(f"{path} holds format {manifest.get('format')!r}, expected {FORMAT!r}")
-            if manifest.get("version") != VERSION:
-                raise DatasetError(f"{path} is format version {manifest.get('version')!r}; this dmptools reads version {VERSION}")
-            missing = set(DigitDataset.ARRAYS) - names
-            if missing:
-                raise DatasetError(f"{path} lacks arrays {sorted(missing)}")
-            optional = {name: z[name] for name in DigitDataset.OPTIONAL if name in names}
-            data = DigitDataset(**{name: z[name] for name in DigitDataset.ARRAYS}, **optional, manifest=manifest)
-    except DatasetError:
-        raise
-    except (zipfile.BadZipFile, OSError, ValueError, KeyError, EOFError, json.JSONDecodeError) as e:
-        raise DatasetError(f"{path} is not a readable dmptools digit dataset: {e}") from e
+    arrays, manifest = read_npz(path, FORMAT, VERSION, DigitDataset.ARRAYS, DigitDataset.OPTIONAL)
+    data = DigitDataset(**arrays, manifest=manifest)
     data.validate()
     return data

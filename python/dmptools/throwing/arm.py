@@ -2,13 +2,15 @@
 sagittal plane, with a ball holder on the hand.
 
 Frame: the robot base on the floor at the origin, x forward (towards the target), y up; targets
-(d, h) are given in it. Joint angles are measured from the vertical, positive leaning forward,
-each relative to the previous link, so the absolute angle of link k is phi_k = q_1 + ... + q_k and
+(d, h) are given in it. Joint angles are measured from the vertical, positive leaning *back*
+(away from the target), each relative to the previous link, so the absolute angle of link k is
+phi_k = q_1 + ... + q_k and
 
-    p(q) = shoulder + sum_k l_k [sin(phi_k), cos(phi_k)].
+    p(q) = shoulder + sum_k l_k [-sin(phi_k), cos(phi_k)].
 
-``p`` is the centre of the ball resting in the holder. The holder is mounted so that its opening
-faces straight up when q_1 + q_2 + q_3 = 3 pi / 4 (135 deg, 3.26): the start posture of a throw.
+``p`` is the centre of the ball resting in the holder. A forward throw turns the joints towards
+negative angles. The holder is mounted so that its opening faces straight up when
+q_1 + q_2 + q_3 = 3 pi / 4 (135 deg, 3.26): the hand cocked back and down, the start of a throw.
 """
 
 from __future__ import annotations
@@ -54,7 +56,7 @@ class Arm:
         """Positions of S2, E1, W1 and the ball (..., 4, 2) for joint angles q (..., 3)."""
         q = _angles(q)
         phi = np.cumsum(q, axis=-1)
-        steps = np.asarray(self.links) * np.stack([np.sin(phi), np.cos(phi)], -1).swapaxes(-1, -2)  # (..., 2, 3)
+        steps = np.asarray(self.links) * np.stack([-np.sin(phi), np.cos(phi)], -1).swapaxes(-1, -2)  # (..., 2, 3)
         pts = np.cumsum(steps.swapaxes(-1, -2), axis=-2)  # (..., 3, 2)
         base = np.broadcast_to(np.array([0.0, self.shoulder_height]), pts.shape[:-2] + (1, 2))
         return np.concatenate([base, base + pts], axis=-2)
@@ -68,7 +70,7 @@ class Arm:
         q = _angles(q)
         phi = np.cumsum(q, axis=-1)
         l = np.asarray(self.links)
-        dx = l * np.cos(phi)   # d p_x / d phi_k
+        dx = -l * np.cos(phi)  # d p_x / d phi_k
         dy = -l * np.sin(phi)  # d p_y / d phi_k
         # joint j moves every link k >= j: reverse cumulative sums
         jx = np.flip(np.cumsum(np.flip(dx, -1), -1), -1)

@@ -43,8 +43,8 @@ def _evaluate(arm: Arm, q: torch.Tensor, alpha: torch.Tensor, target: torch.Tens
     phi = torch.cumsum(q, dim=-1)
     links = torch.tensor(arm.links, dtype=q.dtype)
     sx, cx = links * torch.sin(phi), links * torch.cos(phi)
-    p = torch.stack([sx.sum(-1), arm.shoulder_height + cx.sum(-1)], -1)
-    jx = torch.flip(torch.cumsum(torch.flip(cx, [-1]), -1), [-1])    # dp_x / dq_j
+    p = torch.stack([-sx.sum(-1), arm.shoulder_height + cx.sum(-1)], -1)  # the frame of dmptools.throwing.arm
+    jx = -torch.flip(torch.cumsum(torch.flip(cx, [-1]), -1), [-1])   # dp_x / dq_j
     jy = -torch.flip(torch.cumsum(torch.flip(sx, [-1]), -1), [-1])   # dp_y / dq_j
     dx, dy = target[:, 0] - p[:, 0], target[:, 1] - p[:, 1]
     tan_a = torch.tan(alpha)

@@ -1,0 +1,88 @@
+"""`dmptools gen-data throwing`: executable throws of a target grid as DMPs, in a validated file."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from dmptools.cli import app
+from dmptools.digits.dataset import DatasetError
+from dmptools.throwing import Arm, height_at
+from dmptools.throwing.dataset import generate_dataset, load_dataset
+from dmptools.throwing.throws import generate_throws, target_grid
+
+
+@pytest.fixture(scope="module")
+def data():
+    return generate_dataset(per_metre=6, seed=1)
+
+
+def test_grid_of_3_4_1():
+    g = target_grid()
+    assert g.shape == (144 * 96, 2)
+    assert np.allclose(g.min(0), [1.5, 0.0]) and np.allclose(g.max(0), [4.5, 2.0])
+
+
+def test_throws_are_executable_and_hit_their_targets(data):
+    arm = data.arm
+    assert len(data) > 0.5 * data.manifest["targets_asked"]
+    for j in range(0, len(data), 7):
+        y = data.trajectories[j]
+        assert arm.within_limits(y).all() and arm.above_floor(y).all()
+        assert np.allclose(y[0], y[1], atol=1e-3)  # starts at rest
+        assert np.sum(y[0]) == pytest.approx(arm.holder_up, abs=1e-4)  # the holder starts level (3.26)
+        p_r = arm.fk(data.q_release[j])
+        v_r = arm.jacobian(data.q_release[j]) @ data.qd_release[j]
+        assert height_at(p_r, v_r, data.targets[j, 0]) == pytest.approx(data.targets[j, 1], abs=1e-6)
+    assert np.all(data.t_end == pytest.approx(2 * data.t_release))
+    assert np.all(data.t_end >= 0.3 - 1e-9)
+
+
+def test_dmp_encoding(data):
+    spec = data.spec
+    assert spec.n_params == 67 and data.dmp_params.shape == (len(data), 67)
+    assert data.dmp_error.max() < 5e-3  # rad; docs/throwing.md has the measured figures
+    j = 3
+    y = spec.rollout(data.dmp_params[j], len(data.trajectories[j]))
+    assert np.linalg.norm(y - data.trajectories[j], axis=1).max() == pytest.approx(data.dmp_error[j], rel=1e-3)
+    assert set(np.unique(data.split)) == {0, 1, 2}
+
+
+def test_file_round_trip_and_bad_files(data, tmp_path):
+    path = data.save(tmp_path / "t.npz")
+    back = load_dataset(path)
+    for name in data.ARRAYS:
+        assert np.array_equal(getattr(back, name), getattr(data, name)), name
+    assert back.manifest == data.manifest and back.arm == data.arm
+    assert path.read_bytes() == data.save(tmp_path / "again.npz").read_bytes()  # same content, same bytes
+    (tmp_path / "junk.npz").write_bytes(b"junk")
+    with pytest.raises(DatasetError, match="not a readable"):
+        load_dataset(tmp_path / "junk.npz")
+    from dmptools.digits import DigitSettings, generate_digits
+
+    generate_digits(DigitSettings(n_per_digit=2)).save(tmp_path / "digits.npz")
+    with pytest.raises(DatasetError, match="dmptools-digits"):
+        load_dataset(tmp_path / "digits.npz")
+    with pytest.raises(FileNotFoundError):
+        load_dataset(tmp_path / "none.npz")
+    bad = generate_dataset(per_metre=2)
+    bad.dmp_params = bad.dmp_params[:, :66]
+    with pytest.raises(DatasetError, match="dmp_params"):
+        bad.save(tmp_path / "bad.npz")
+
+
+def test_no_executable_throw_is_an_error():
+    weak = Arm(links=(0.1, 0.1, 0.05))
+    with pytest.raises(ValueError, match="no target"):
+        generate_dataset(weak, per_metre=2)
+    th = generate_throws(Arm(), np.array([[-3.0, 0.0]]))  # behind the robot
+    assert len(th.targets) == 0 and th.reasons["no release"] == 1
+
+
+def test_cli(tmp_path):
+    res = CliRunner().invoke(app, ["gen-data", "throwing", "--per-metre", "3", "--out", str(tmp_path / "t.npz"),
+                                   "--preview", str(tmp_path / "t.png")])
+    assert res.exit_code == 0, res.output
+    assert "executable throws" in res.output and (tmp_path / "t.png").stat().st_size > 0
+    assert len(load_dataset(tmp_path / "t.npz")) > 0
