@@ -35,6 +35,13 @@ def trajectory(spec, params: np.ndarray, duration: float, dt: float = 0.01) -> t
     return t, y
 
 
+def sheet_size(run) -> int:
+    """The side a found sheet is warped to: the digit size the network was trained on (for a
+    network trained on digits pasted onto backgrounds, the digits' size, not the background's)."""
+    settings = run.config.get("dataset", {}).get("manifest", {}).get("settings", {})
+    return int(settings.get("image_size", run.model.image_size)) if run.model.variable_size else run.model.image_size
+
+
 def predict_images(run_dir: str | os.PathLike, images: Sequence[str | os.PathLike], out: str | os.PathLike,
                    sheet: bool = False, duration: float = 3.0) -> list[dict]:
     """Predicts a movement for every image file; writes ``<stem>.csv``, ``<stem>.json`` and
@@ -48,7 +55,8 @@ def predict_images(run_dir: str | os.PathLike, images: Sequence[str | os.PathLik
     inputs = []
     for path in images:
         grey = read_grey(path)
-        inputs.append(find_sheet(grey, size)[0] if sheet else network_input(grey, size, run.model.variable_size))
+        inputs.append(find_sheet(grey, sheet_size(run))[0] if sheet else
+                      network_input(grey, size, run.model.variable_size))
     stems = [Path(p).stem for p in images]
     if len(set(stems)) != len(stems):
         raise EvaluationError("two images have the same name: their outputs would overwrite each other")

@@ -142,6 +142,8 @@ class _Loop:
         if config is None:
             raise RunError("a new run needs a TrainConfig")
         self.config = config
+        if config.threads:
+            torch.set_num_threads(config.threads)
         path = Path(config.data)
         if not path.is_file():
             raise FileNotFoundError(f"no dataset file at {path}")
@@ -333,8 +335,6 @@ def train(config: TrainConfig | None, out: str | os.PathLike, resume: bool = Fal
     """
     out = Path(out)
     device = pick_device(config.device if config is not None else "auto")
-    if config is not None and config.threads:
-        torch.set_num_threads(config.threads)
     world = setup(device)
     device = torch.device(world.device)
     try:
