@@ -20,7 +20,7 @@ from scipy.optimize import minimize
 
 from dmptools.throwing import Arm, release
 from dmptools.throwing.dataset import generate_dataset
-from dmptools.throwing.release import ALPHA_RANGE, _seeds, solve_release
+from dmptools.throwing.optimal_release import ALPHA_RANGE, _seeds, solve_release
 from dmptools.throwing.throws import target_grid
 
 

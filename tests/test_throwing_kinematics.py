@@ -109,7 +109,7 @@ def test_timing_levels_the_holder():
 
 
 def test_release_solution_hits_the_target_within_limits():
-    from dmptools.throwing.release import ALPHA_RANGE, solve_release
+    from dmptools.throwing.optimal_release import ALPHA_RANGE, solve_release
 
     arm = Arm()
     rng = np.random.default_rng(5)
@@ -131,7 +131,7 @@ def test_release_is_as_good_as_a_scipy_multistart():
     import torch
     from scipy.optimize import minimize
 
-    from dmptools.throwing.release import ALPHA_RANGE, _evaluate, solve_release
+    from dmptools.throwing.optimal_release import ALPHA_RANGE, _evaluate, solve_release
 
     arm = Arm()
     rng = np.random.default_rng(0)
@@ -150,7 +150,7 @@ def test_release_is_as_good_as_a_scipy_multistart():
 
 
 def test_release_refuses_bad_targets():
-    from dmptools.throwing.release import solve_release
+    from dmptools.throwing.optimal_release import solve_release
 
     with pytest.raises(ValueError, match="targets"):
         solve_release(Arm(), np.array([[1.0, np.nan]]))

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dmptools.throwing.arm import Arm
-from dmptools.throwing.release import solve_release
+from dmptools.throwing.optimal_release import solve_release
 from dmptools.throwing.trajectory import MIN_DURATION, throw_polynomial, throw_timing
 
 GRID = {"distance": (1.5, 4.5), "height": (0.0, 2.0), "per_metre": 48}  # 3.4.1
