@@ -38,9 +38,43 @@ def test_the_arm_follows_its_joint_trajectory_and_the_ball_leaves():
     k = settle + int(0.5 * t_r / sim.timestep)
     planned = arm.fk(np.array([np.interp(0.5 * t_r, t, q[:, j]) for j in range(3)]))
     assert np.linalg.norm(res.ball_path[k] - planned) < 0.02
-    assert np.isfinite(res.miss) and res.ball_path[-1, 1] < 0.05  # it flies and comes down
+    assert np.isfinite(res.miss)
+    # released where the hand starts to slow down, near the planned release, with the planned velocity
+    assert abs(res.t_release - t_r) < 0.03
+    v_plan = arm.jacobian(th.q_r[0]) @ th.qd_r[0]
+    assert np.linalg.norm(res.v_release - v_plan) < 0.1 * np.linalg.norm(v_plan)  # fastest slightly after t_r
+    assert res.miss < 0.1 and abs(res.landing_x - 3.0) < 0.1  # the planned throw lands near its target
     with pytest.raises(ValueError, match="need t"):
         sim.throw(t, q[:, :2], qd, target=[3.0, 0.5])
+    with pytest.raises(ValueError, match="finite"):
+        sim.throw(t, np.full_like(q, np.nan), qd)
+
+
+def test_planned_throws_land_near_their_targets():
+    from dmptools.throwing.throws import generate_throws, target_grid
+
+    arm = Arm()
+    th = generate_throws(arm, target_grid(per_metre=3))
+    sim = ThrowSimulator(arm)
+    misses = []
+    for j in range(0, len(th.targets), 3):
+        t = np.arange(len(th.trajectories[j])) * 0.01
+        q, qd, _ = throw_polynomial(th.q_r[j], th.qd_r[j], th.t_r[j], th.t_end[j], t)
+        misses.append(sim.throw(t, q, qd, target=th.targets[j]).miss)
+    assert np.median(misses) < 0.05 and np.max(misses) < 0.15
+
+
+def test_contact_holder_releases_on_its_own():
+    from dmptools.throwing.throws import generate_throws
+
+    arm = Arm()
+    th = generate_throws(arm, np.array([[3.0, 0.5]]))
+    t = np.arange(len(th.trajectories[0])) * 0.01
+    q, qd, _ = throw_polynomial(th.q_r[0], th.qd_r[0], th.t_r[0], th.t_end[0], t)
+    res = ThrowSimulator(arm, holder="contact").throw(t, q, qd, target=[3.0, 0.5])
+    assert res.released and res.t_release > th.t_r[0]  # later than planned (docs/throwing.md)
+    with pytest.raises(ValueError, match="holder"):
+        ThrowSimulator(arm, holder="magnet")
 
 
 def test_closest_distance_to_the_target():

@@ -1,13 +1,21 @@
 """MuJoCo simulation of a throw: the arm of :mod:`dmptools.throwing.arm` with a ball holder on the
-hand and a free ball resting in it (3.4). Work in progress (issue 8): the ball flight is checked
-against the ballistic model, but with this holder the ball leaves later than the kinematic plan's
-release time (the fast wrist rotation presses it onto the plate); see docs/throwing.md.
+hand and a free ball resting in it (3.4).
 
 The arm is driven kinematically: before every physics step its joint positions and velocities
 are set from the joint trajectory (a DMP rollout or a planned throw), so it follows the plan
-exactly, and the ball, a free body, is moved only by gravity and its contacts with the holder. It
-leaves the holder by itself once the hand decelerates. The simulator reports the release state,
-the ball's flight and the shortest distance between the ball's path and the target.
+exactly. Two holders (``holder=``):
+
+* ``"decelerate"`` (default): the ball is held in the holder while the hand speeds up and let go
+  at the first step at which the hand's speed falls, as 3.4 describes the release ("once the hand
+  motion starts slowing down"); from then on it is a free body under gravity, touching only the
+  floor (the holder, like an opened gripper, no longer collides with it).
+* ``"contact"``: the ball only rests in the holder (a plate with a low rim) and leaves when the
+  contact forces let it. With the holder that the 135 deg level condition of 3.26 implies (its
+  plate 135 deg from the last link), the wrist's rotation keeps pressing the ball onto the plate
+  after the hand slows down, and it leaves about 1.45 times later than planned (docs/throwing.md).
+
+The simulator reports the release state, the ball's flight and the shortest distance between the
+ball's path and the target.
 
 World frame: MuJoCo's x is the base frame's x (towards the target), MuJoCo's z its y (up).
 The hinge axes point along -y, so a positive angle leans the arm back, as in ``Arm``.
@@ -73,6 +81,10 @@ def model_xml(arm: Arm, timestep: float = 0.001) -> str:
       <geom name="ball" type="sphere" size="{r}" mass="{BALL_MASS}" rgba="0.9 0.3 0.1 1" contype="3" conaffinity="3"/>
     </body>
   </worldbody>
+  <equality>
+    <weld name="grip" body1="holder" body2="ball" active="false" relpose="0 0 0 1 0 0 0"
+          solref="0.002 1"/>
+  </equality>
 </mujoco>
 """
 
@@ -93,11 +105,14 @@ class ThrowResult:
 class ThrowSimulator:
     """Simulates throws of one arm; reuse it for many throws (the model is compiled once)."""
 
-    def __init__(self, arm: Arm | None = None, timestep: float = 0.001):
+    def __init__(self, arm: Arm | None = None, timestep: float = 0.001, holder: str = "decelerate"):
         import mujoco
 
+        if holder not in ("decelerate", "contact"):
+            raise ValueError(f"holder must be 'decelerate' or 'contact', got {holder!r}")
         self.arm = arm or Arm()
         self.timestep = timestep
+        self.holder = holder
         self._mj = mujoco
         self.model = mujoco.MjModel.from_xml_string(model_xml(self.arm, timestep))
         self.data = mujoco.MjData(self.model)
@@ -107,6 +122,10 @@ class ThrowSimulator:
         self._ball_v = self.model.joint("ball").dofadr[0]
         self._ball_geom = self.model.geom("ball").id
         self._holder_geoms = {self.model.geom(n).id for n in ("plate", "rim_mx", "rim_py", "rim_my")}
+        self._grip = self.model.equality("grip").id
+        if holder == "decelerate":  # an opened gripper: the holder no longer touches the ball it let go
+            for g in self._holder_geoms:
+                self.model.geom_contype[g] = self.model.geom_conaffinity[g] = 0
 
     def _holder_contact(self) -> bool:
         d = self.data
@@ -144,50 +163,68 @@ class ThrowSimulator:
               settle: float = 0.05) -> ThrowResult:
         """Executes the joint trajectory q, qd (n, 3) sampled at times t (n,) (linearly interpolated
         between samples, held after the last one). The ball starts resting in the holder; the
-        arm first holds its start posture for ``settle`` seconds."""
+        arm first holds its start posture for ``settle`` seconds. With a ``target`` the flight
+        ends once the ball is below the target's height, falling and moving away from it."""
         mj, m, d = self._mj, self.model, self.data
         t, q, qd = np.asarray(t, float), np.asarray(q, float), np.asarray(qd, float)
-        if q.ndim != 2 or q.shape[1] != 3 or q.shape != qd.shape or len(t) != len(q):
-            raise ValueError(f"need t (n,), q and qd (n, 3), got {t.shape}, {q.shape}, {qd.shape}")
+        if q.ndim != 2 or q.shape[1] != 3 or q.shape != qd.shape or len(t) != len(q) or len(t) < 2:
+            raise ValueError(f"need t (n,), q and qd (n, 3) with n >= 2, got {t.shape}, {q.shape}, {qd.shape}")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.diff(t) > 0)):
+            raise ValueError("q and qd must be finite and t increasing")
+        dt = self.timestep
+        steps = int(round((settle + t[-1] - t[0] + flight_time) / dt))
+        # the arm's schedule, every step: held at the start, then the trajectory, then at rest
+        tk = np.arange(steps + 1) * dt - settle + t[0]
+        qs = np.stack([np.interp(tk, t, q[:, j]) for j in range(3)], 1)
+        vs = np.stack([np.interp(tk, t, qd[:, j]) for j in range(3)], 1)
+        vs[(tk <= t[0]) | (tk > t[-1])] = 0.0
+        let_go = steps + 1
+        if self.holder == "decelerate":  # the first step at which the hand is slower than before
+            speed = np.linalg.norm(np.einsum("kij,kj->ki", self.arm.jacobian(qs), vs), axis=1)
+            slower = np.flatnonzero((tk[1:] > t[0]) & (speed[1:] < speed[:-1])) + 1
+            let_go = int(slower[0]) if len(slower) else steps + 1
         mj.mj_resetData(m, d)
         d.qpos[self._arm_q] = q[0]
         self._place_ball(q[0])
+        d.eq_active[self._grip] = self.holder == "decelerate"
         mj.mj_forward(m, d)
-        steps = int(round((settle + t[-1] - t[0] + flight_time) / self.timestep))
+        target = None if target is None else np.asarray(target, float)
         path = np.empty((steps + 1, 2))
         released, t_rel, p_rel, v_rel = False, math.nan, np.full(2, np.nan), np.full(2, np.nan)
-        was_in_holder, free_steps = False, 0
+        was_in_holder, free_steps, first_free = False, 0, None
+        bq, bv = self._ball_q, self._ball_v
+        last_dist = math.inf
         for k in range(steps + 1):
-            tk = k * self.timestep - settle + t[0]
-            if tk <= t[0]:
-                qk, vk = q[0], np.zeros(3)
-            else:
-                qk = np.array([np.interp(tk, t, q[:, j]) for j in range(3)])
-                vk = np.array([np.interp(tk, t, qd[:, j]) for j in range(3)]) if tk <= t[-1] else np.zeros(3)
-            d.qpos[self._arm_q], d.qvel[self._arm_v] = qk, vk
-            mj.mj_forward(m, d)
-            ball = d.qpos[self._ball_q : self._ball_q + 3]
-            path[k] = (ball[0], ball[2])
-            if not released:
+            d.qpos[self._arm_q], d.qvel[self._arm_v] = qs[k], vs[k]
+            if k == let_go:
+                d.eq_active[self._grip] = False
+                released, t_rel = True, float(tk[k])
+                p_rel, v_rel = d.qpos[[bq, bq + 2]].copy(), d.qvel[[bv, bv + 2]].copy()
+            ball_x, ball_z = d.qpos[bq], d.qpos[bq + 2]
+            path[k] = (ball_x, ball_z)
+            if self.holder == "contact" and not released:
+                mj.mj_forward(m, d)
                 contact = self._holder_contact()
                 was_in_holder |= contact
                 free_steps = 0 if contact else free_steps + 1
-                if was_in_holder and tk > t[0] and free_steps * self.timestep >= 0.01:
-                    released = True
-                    back = free_steps - 1  # the first free step
-                    t_rel = tk - back * self.timestep
-                    p_rel, v_rel = self._released_at.copy(), self._released_v.copy()
                 if free_steps == 1:
-                    self._released_at = np.array([ball[0], ball[2]])
-                    v = d.qvel[self._ball_v : self._ball_v + 3]
-                    self._released_v = np.array([v[0], v[2]])
-            if ball[2] < BALL_RADIUS * 0.5:
+                    first_free = (float(tk[k]), d.qpos[[bq, bq + 2]].copy(), d.qvel[[bv, bv + 2]].copy())
+                if was_in_holder and tk[k] > t[0] and free_steps * dt >= 0.01:
+                    released = True
+                    t_rel, p_rel, v_rel = first_free
+            if ball_z < BALL_RADIUS * 0.5:
                 path = path[: k + 1]
                 break
+            if released and target is not None:
+                dist = math.hypot(ball_x - target[0], ball_z - target[1])
+                if ball_z < target[1] and d.qvel[bv + 2] < 0 and dist > last_dist:
+                    path = path[: k + 1]
+                    break
+                last_dist = dist
             mj.mj_step(m, d)
         miss, landing = math.inf, math.nan
         if target is not None:
-            miss, landing = _closest(path, np.asarray(target, float))
+            miss, landing = _closest(path, target)
         return ThrowResult(released, t_rel, p_rel, v_rel, path, miss, landing)
 
 
