@@ -1,6 +1,7 @@
-"""Generating the throwing dataset of 3.4.1 (144 x 96 targets): dmptools against a per-target SciPy loop.
+"""Generating the throwing dataset of 3.4.1 (144 x 96 targets): dmptools against a per-target SciPy loop;
+and simulated throws per second in MuJoCo.
 
-    python benchmarks/bench_throwing.py [--baseline-targets 60]
+    python benchmarks/bench_throwing.py [--baseline-targets 60] [--sim-throws 200]
 
 dmptools solves the release problem (3.24) for all targets at once (grid of starts, batched
 Levenberg-Marquardt). The baseline is what a careful user writes with SciPy: for each target,
@@ -46,6 +47,7 @@ def scipy_release(arm: Arm, target: np.ndarray, seeds: np.ndarray, keep: int = 4
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--baseline-targets", type=int, default=60)
+    ap.add_argument("--sim-throws", type=int, default=200)
     args = ap.parse_args()
     torch.set_num_threads(1)
     arm = Arm()
@@ -72,6 +74,17 @@ def main() -> None:
     print(f"\nrelease cost, dmptools vs SciPy on {len(sample)} targets: median relative difference "
           f"{np.median(rel):+.1e}, worst {rel.max():+.1e} (negative: dmptools lower)")
     print(f"DMP fit error: max {data.dmp_error.max():.2e} rad, median {np.median(data.dmp_error):.2e} rad")
+
+    from dmptools.throwing.sim import ThrowSimulator
+
+    sim = ThrowSimulator(arm)
+    pick = rng.choice(len(data), args.sim_throws, replace=False)
+    t0 = time.perf_counter()
+    misses = np.array([sim.throw_dmp(data.dmp_params[j], data.spec, target=data.targets[j]).miss for j in pick])
+    rate = len(pick) / (time.perf_counter() - t0)
+    print(f"\nMuJoCo, one thread: {rate:.1f} simulated DMP throws per second (target >= 20; {len(pick)} throws, "
+          f"1 ms steps, flight until the ball falls away from the target); miss median {np.median(misses):.3f} m, "
+          f"90th percentile {np.percentile(misses, 90):.3f} m")
 
 
 if __name__ == "__main__":

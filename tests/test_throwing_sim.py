@@ -83,3 +83,19 @@ def test_closest_distance_to_the_target():
     assert miss == pytest.approx(0.5)
     miss, landing = _closest(path, np.array([1.5, 0.5]))
     assert miss == pytest.approx(0.0, abs=1e-12) and landing == pytest.approx(1.5)
+
+
+def test_a_dmp_encoded_throw_lands_like_its_plan():
+    from dmptools.throwing.dataset import generate_dataset
+
+    data = generate_dataset(per_metre=2)
+    sim = ThrowSimulator(data.arm)
+    for j in range(0, len(data), max(1, len(data) // 4)):
+        res = sim.throw_dmp(data.dmp_params[j], data.spec, target=data.targets[j])
+        assert res.released and res.miss < 0.15
+    with pytest.raises(ValueError, match="67-vector"):
+        sim.throw_dmp(data.dmp_params[0][:60], data.spec)
+    bad = data.dmp_params[0].copy()
+    bad[60] = -1.0
+    with pytest.raises(ValueError, match="tau"):
+        sim.throw_dmp(bad, data.spec)

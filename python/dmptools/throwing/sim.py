@@ -6,8 +6,8 @@ are set from the joint trajectory (a DMP rollout or a planned throw), so it foll
 exactly. Two holders (``holder=``):
 
 * ``"decelerate"`` (default): the ball is held in the holder while the hand speeds up and let go
-  at the first step at which the hand's speed falls, as 3.4 describes the release ("once the hand
-  motion starts slowing down"); from then on it is a free body under gravity, touching only the
+  at the first step at which the hand's speed falls after reaching half its top speed, as 3.4
+  describes the release ("once the hand motion starts slowing down"); from then on it is a free body under gravity, touching only the
   floor (the holder, like an opened gripper, no longer collides with it).
 * ``"contact"``: the ball only rests in the holder (a plate with a low rim) and leaves when the
   contact forces let it. With the holder that the 135 deg level condition of 3.26 implies (its
@@ -142,6 +142,21 @@ class ThrowSimulator:
         self.data.qpos[self._ball_q : self._ball_q + 7] = [p[0], 0.0, p[1], 1.0, 0.0, 0.0, 0.0]
         self.data.qvel[self._ball_v : self._ball_v + 6] = 0.0
 
+    def throw_dmp(self, params, spec, target=None, **kwargs) -> ThrowResult:
+        """Executes a throwing DMP (params (67,) of ``spec``, e.g. ``throwing.dataset.throw_spec()``):
+        its rollout over tau, with the rollout's velocities, then at rest."""
+        p = np.asarray(params, dtype=np.float64)
+        if p.shape != (spec.n_params,) or spec.n_dims != 3:
+            raise ValueError(f"params must be one {spec.n_params}-vector of a 3-joint DMP, got shape {p.shape}")
+        if not np.all(np.isfinite(p)):
+            raise ValueError("params hold NaN or inf")
+        tau = p[spec.n_dims * spec.n_basis]
+        if not tau > 0:
+            raise ValueError(f"tau must be positive, got {tau}")
+        n = int(round(tau / spec.dt)) + 1
+        y, yd, _ = spec.rollout(p, max(n, 2), derivatives=True)
+        return self.throw(np.arange(len(y)) * spec.dt, y, yd, target=target, **kwargs)
+
     def fly(self, p0, v0, duration: float) -> np.ndarray:
         """The ball alone, launched from p0 (2,) with velocity v0 (2,) away from the arm: its
         positions (n, 2) every time step until ``duration`` or until it reaches the floor."""
@@ -179,9 +194,12 @@ class ThrowSimulator:
         vs = np.stack([np.interp(tk, t, qd[:, j]) for j in range(3)], 1)
         vs[(tk <= t[0]) | (tk > t[-1])] = 0.0
         let_go = steps + 1
-        if self.holder == "decelerate":  # the first step at which the hand is slower than before
+        if self.holder == "decelerate":
+            # the first step at which the hand is slower than before, once it has reached half its
+            # top speed (a sampled trajectory's speed can wobble while the arm is still slow)
             speed = np.linalg.norm(np.einsum("kij,kj->ki", self.arm.jacobian(qs), vs), axis=1)
-            slower = np.flatnonzero((tk[1:] > t[0]) & (speed[1:] < speed[:-1])) + 1
+            slower = np.flatnonzero((tk[1:] > t[0]) & (speed[1:] < speed[:-1])
+                                    & (speed[:-1] >= 0.5 * speed.max())) + 1
             let_go = int(slower[0]) if len(slower) else steps + 1
         mj.mj_resetData(m, d)
         d.qpos[self._arm_q] = q[0]
