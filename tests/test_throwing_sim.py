@@ -99,3 +99,41 @@ def test_a_dmp_encoded_throw_lands_like_its_plan():
     bad[60] = -1.0
     with pytest.raises(ValueError, match="tau"):
         sim.throw_dmp(bad, data.spec)
+
+
+def test_rendering_a_throw_offscreen(tmp_path):
+    """Rendering runs in a subprocess with MUJOCO_GL=egl (it must be set before MuJoCo starts);
+    skipped where no offscreen OpenGL backend exists. The simulation never needs it."""
+    import os
+    import subprocess
+    import sys
+
+    script = f"""
+import numpy as np
+from dmptools.throwing import Arm
+from dmptools.throwing.throws import generate_throws
+from dmptools.throwing.sim import ThrowSimulator
+from dmptools.throwing.trajectory import throw_polynomial
+from dmptools.throwing.render import render_throw
+arm = Arm(); th = generate_throws(arm, np.array([[3.0, 0.5]]))
+t = np.arange(len(th.trajectories[0])) * 0.01
+q, qd, _ = throw_polynomial(th.q_r[0], th.qd_r[0], th.t_r[0], th.t_end[0], t)
+try:
+    render_throw(ThrowSimulator(arm), t, q, qd, {str(tmp_path / "throw.gif")!r}, size=(120, 160))
+    render_throw(ThrowSimulator(arm), t, q, qd, {str(tmp_path / "frames")!r}, size=(120, 160))
+except RuntimeError as e:
+    print("UNAVAILABLE", e)
+"""
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300,
+                       env={**os.environ, "MUJOCO_GL": "egl"})
+    if "UNAVAILABLE" in r.stdout:
+        pytest.skip("no offscreen OpenGL backend here")
+    assert r.returncode == 0, r.stderr[-2000:]
+    from PIL import Image
+
+    gif = Image.open(tmp_path / "throw.gif")
+    assert gif.size == (160, 120) and gif.n_frames > 5
+    frames = sorted((tmp_path / "frames").glob("frame_*.png"))
+    assert len(frames) >= gif.n_frames  # the GIF merges identical frames
+    first, later = (np.asarray(Image.open(f).convert("L"), float) for f in (frames[0], frames[len(frames) // 2]))
+    assert np.abs(first - later).mean() > 0.1  # the scene moves

@@ -175,7 +175,7 @@ class ThrowSimulator:
         return np.asarray(out)
 
     def throw(self, t: np.ndarray, q: np.ndarray, qd: np.ndarray, target=None, flight_time: float = 3.0,
-              settle: float = 0.05) -> ThrowResult:
+              settle: float = 0.05, on_step=None) -> ThrowResult:
         """Executes the joint trajectory q, qd (n, 3) sampled at times t (n,) (linearly interpolated
         between samples, held after the last one). The ball starts resting in the holder; the
         arm first holds its start posture for ``settle`` seconds. With a ``target`` the flight
@@ -220,6 +220,9 @@ class ThrowSimulator:
                 p_rel, v_rel = d.qpos[[bq, bq + 2]].copy(), d.qvel[[bv, bv + 2]].copy()
             ball_x, ball_z = d.qpos[bq], d.qpos[bq + 2]
             path[k] = (ball_x, ball_z)
+            if on_step is not None:  # e.g. rendering; sees the state about to be stepped
+                mj.mj_forward(m, d)
+                on_step(k)
             if self.holder == "contact" and not released:
                 mj.mj_forward(m, d)
                 contact = self._holder_contact()
