@@ -39,12 +39,13 @@ def info() -> None:
                    f"alpha_z={spec.alpha_z}, beta_z={spec.beta_z}, alpha_x={spec.alpha_x})")
 
 
-from dmptools.cli import evaluate, gen_data  # noqa: E402
+from dmptools.cli import evaluate, gen_data, throw_rl  # noqa: E402
 from dmptools.cli.train import train  # noqa: E402
 
 app.add_typer(gen_data.app, name="gen-data")
 app.command("train")(train)
 app.add_typer(evaluate.app, name="eval")
+app.add_typer(throw_rl.app, name="throw-rl")
 
 
 def main() -> None:

@@ -1,0 +1,33 @@
+"""``dmptools throw-rl``: learning robot ball throws in DMP, PCA and autoencoder spaces
+(arguments only; the work is in dmptools.throwing)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+app = typer.Typer(help="Robot ball throwing (chapter 3): latent spaces, reinforcement learning, GPR.",
+                  no_args_is_help=True)
+
+
+@app.command("latent")
+def latent(
+    data: Path = typer.Option(..., "--data", help="Throwing dataset from `dmptools gen-data throwing`."),
+    out: Path = typer.Option(..., "--out", help="Folder for latent.md/json/csv/png and the fitted spaces."),
+    epochs: int = typer.Option(500, "--epochs", min=1, help="Maximum autoencoder epochs."),
+    patience: int = typer.Option(50, "--patience", min=1, help="Stop when validation stalls this long."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the autoencoders' initialisation and shuffling."),
+) -> None:
+    """Autoencoder (tanh and linear) and PCA latent spaces; Table 3.1 and Fig. 3.7."""
+    from dmptools.throwing.experiments import NAMES, latent_experiment
+
+    try:
+        result = latent_experiment(data, out, epochs=epochs, patience=patience, seed=seed, progress=typer.echo)
+    except (ValueError, OSError) as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(1) from e
+    for k, v in result["table_3_1"].items():
+        typer.echo(f"{NAMES[k]}: {v['mean_rad']:.4f} ± {v['std_rad']:.4f} rad "
+                   f"(dissertation {v['published'][0]:.4f} ± {v['published'][1]:.4f})")
+    typer.echo(f"wrote {out}")

@@ -1,0 +1,50 @@
+"""Latent spaces of throwing DMPs (3.1.2-3.1.3): the autoencoder reproduces throws better than PCA."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from dmptools.cli import app
+from dmptools.throwing.dataset import generate_dataset
+from dmptools.throwing.latent import Autoencoder, fit_pca, reproduction_errors
+
+
+@pytest.fixture(scope="module")
+def throws(tmp_path_factory):
+    path = tmp_path_factory.mktemp("throws") / "t16.npz"
+    generate_dataset(per_metre=16).save(path)
+    return path
+
+
+def test_autoencoder_shape_and_ablation():
+    ae = Autoencoder()
+    sizes = [m.out_features for m in ae.modules() if hasattr(m, "out_features")]
+    assert sizes == [15, 10, 3, 10, 15, 67]
+    lin = Autoencoder(activation="linear")
+    assert sum(p.numel() for p in lin.parameters()) == sum(p.numel() for p in ae.parameters())
+    with pytest.raises(ValueError, match="activation"):
+        Autoencoder(activation="relu")
+
+
+def test_reproduction_error_is_zero_for_the_original():
+    data = generate_dataset(per_metre=2)
+    e = reproduction_errors(data.spec, data.dmp_params, data.dmp_params)
+    assert np.all(e == 0)
+    pca = fit_pca(data.dmp_params[:30])
+    assert pca.encode(data.dmp_params).shape == (len(data), 3)
+
+
+def test_latent_experiment_table_3_1(throws, tmp_path):
+    res = CliRunner().invoke(app, ["throw-rl", "latent", "--data", str(throws), "--out", str(tmp_path / "lat"),
+                                   "--epochs", "800"])
+    assert res.exit_code == 0, res.output
+    table = json.loads((tmp_path / "lat" / "latent.json").read_text())["table_3_1"]
+    assert table["ae-tanh"]["mean_rad"] < table["pca"]["mean_rad"]  # the dissertation's ordering (Table 3.1)
+    for name in ("latent.md", "latent.csv", "latent.png", "ae-tanh.pt", "ae-linear.pt", "pca.npz"):
+        assert (tmp_path / "lat" / name).stat().st_size > 0
+    rows = (tmp_path / "lat" / "latent.csv").read_text().splitlines()
+    assert rows[0].startswith("test_index,distance,height") and len(rows) - 1 == table["pca"]["n_test"]
