@@ -48,3 +48,29 @@ def test_latent_experiment_table_3_1(throws, tmp_path):
         assert (tmp_path / "lat" / name).stat().st_size > 0
     rows = (tmp_path / "lat" / "latent.csv").read_text().splitlines()
     assert rows[0].startswith("test_index,distance,height") and len(rows) - 1 == table["pca"]["n_test"]
+
+
+def test_gpr_generalises_to_targets_in_between():
+    from dmptools.throwing.gpr import grids, gpr_experiment
+
+    train, test = grids()
+    assert train.shape == (100, 2) and test.shape == (49, 2)
+    # every test target lies strictly inside the training box, between training targets
+    assert test[:, 0].min() > train[:, 0].min() and test[:, 0].max() < train[:, 0].max()
+    res = gpr_experiment({})["dmp"]  # the DMP space alone: the latent spaces are tested through the CLI
+    assert res["errors"].shape == (49,) and np.median(res["errors"]) < 0.1  # metres
+    assert res["train_fit"] < 0.5
+
+
+def test_gpr_command(throws, tmp_path):
+    runner = CliRunner()
+    assert runner.invoke(app, ["throw-rl", "latent", "--data", str(throws), "--out", str(tmp_path / "lat"),
+                               "--epochs", "50"]).exit_code == 0
+    res = runner.invoke(app, ["throw-rl", "gpr", "--latent", str(tmp_path / "lat"), "--out", str(tmp_path / "gpr")])
+    assert res.exit_code == 0, res.output
+    table = json.loads((tmp_path / "gpr" / "gpr.json").read_text())["table_3_2"]
+    assert set(table) == {"dmp", "ae-tanh", "pca"} and all(v["n_test"] == 49 for v in table.values())
+    assert (tmp_path / "gpr" / "gpr.png").stat().st_size > 0
+    assert len((tmp_path / "gpr" / "gpr.csv").read_text().splitlines()) == 50
+    res = runner.invoke(app, ["throw-rl", "gpr", "--latent", str(tmp_path / "none"), "--out", str(tmp_path / "g2")])
+    assert res.exit_code == 1 and "throw-rl latent" in res.output

@@ -31,3 +31,23 @@ def latent(
         typer.echo(f"{NAMES[k]}: {v['mean_rad']:.4f} ± {v['std_rad']:.4f} rad "
                    f"(dissertation {v['published'][0]:.4f} ± {v['published'][1]:.4f})")
     typer.echo(f"wrote {out}")
+
+
+@app.command("gpr")
+def gpr(
+    latent: Path = typer.Option(..., "--latent", help="Folder written by `dmptools throw-rl latent`."),
+    out: Path = typer.Option(..., "--out", help="Folder for gpr.md/json/csv/png."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the GPR optimiser restarts."),
+) -> None:
+    """GPR from target to parameters in the DMP, AE and PCA spaces; Table 3.2 and Fig. 3.13."""
+    from dmptools.throwing.experiments import GPR_NAMES, gpr_table_experiment
+
+    try:
+        table = gpr_table_experiment(latent, out, seed=seed, progress=lambda k: typer.echo(f"done: {GPR_NAMES[k]}"))
+    except (ValueError, OSError) as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(1) from e
+    for k, v in table.items():
+        typer.echo(f"{GPR_NAMES[k]}: {v['mean_m']:.3f} ± {v['std_m']:.3f} m "
+                   f"(dissertation {v['published'][0]:.3f} ± {v['published'][1]:.3f})")
+    typer.echo(f"wrote {out}")

@@ -93,3 +93,61 @@ def _latent_figure(z: np.ndarray, distance: np.ndarray, path: Path) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     _write(path, buf.getvalue())
+
+
+PUBLISHED_TABLE_3_2 = {"dmp": (0.046, 0.029), "ae-tanh": (0.024, 0.015), "pca": (0.030, 0.019)}
+GPR_NAMES = {"dmp": "GPR in DMP parameter space", "ae-tanh": "GPR in AE-based latent space",
+             "pca": "GPR in PCA-based latent space"}
+
+
+def gpr_table_experiment(latent_dir: str | os.PathLike, out: str | os.PathLike, seed: int = 0,
+                         progress: Callable[[str], None] | None = None) -> dict:
+    """Table 3.2 and Fig. 3.13: GPR trained on the 10 x 10 grid, tested on the 7 x 7 grid in
+    between, in the DMP space and in the AE and PCA spaces of ``latent_dir``; gpr.md, gpr.json,
+    gpr.csv and gpr.png in ``out``."""
+    from dmptools.throwing.gpr import gpr_experiment
+    from dmptools.throwing.latent import load_latent_spaces
+
+    out = writable_dir(out)
+    spaces = load_latent_spaces(latent_dir)
+    res = gpr_experiment({"ae-tanh": spaces["ae-tanh"], "pca": spaces["pca"]}, seed=seed, progress=progress)
+    table = {k: {"mean_m": float(v["errors"].mean()), "std_m": float(v["errors"].std(ddof=1)),
+                 "n_test": int(len(v["errors"])), "n_train": v["n_train"], "kernel": v["kernel"],
+                 "published": PUBLISHED_TABLE_3_2[k]} for k, v in res.items()}
+    _write(out / "gpr.json", (json.dumps({"latent": str(Path(latent_dir).resolve()), "seed": seed,
+                                           "table_3_2": table}, indent=2) + "\n").encode())
+    lines = ["# GPR throwing errors (Table 3.2)", "",
+             "Distance between the target and the closest point of the simulated ball flight, m; 7 x 7 test targets.",
+             "", "| space | throwing error, m | dissertation |", "|---|---|---|"]
+    lines += [f"| {GPR_NAMES[k]} | {v['mean_m']:.3f} ± {v['std_m']:.3f} | {v['published'][0]:.3f} ± "
+              f"{v['published'][1]:.3f} |" for k, v in table.items()]
+    _write(out / "gpr.md", ("\n".join(lines) + "\n\n![errors](gpr.png)\n").encode())
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    test = next(iter(res.values()))["test"]
+    w.writerow(["distance", "height", *(f"error_{k}_m" for k in res)])
+    for i in range(len(test)):
+        w.writerow([f"{test[i, 0]:.4f}", f"{test[i, 1]:.4f}", *(f"{res[k]['errors'][i]:.6g}" for k in res)])
+    _write(out / "gpr.csv", buf.getvalue().encode())
+    _gpr_figure(res, out / "gpr.png")
+    return table
+
+
+def _gpr_figure(res: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(12, 3.8), dpi=100)
+    axes = fig.subplots(1, len(res))
+    vmax = max(float(v["errors"].max()) for v in res.values())
+    for ax, (k, v) in zip(axes, res.items()):
+        n = int(round(np.sqrt(len(v["errors"]))))
+        d, h = v["test"][:, 0].reshape(n, n), v["test"][:, 1].reshape(n, n)
+        cs = ax.contourf(d, h, v["errors"].reshape(n, n), levels=np.linspace(0, vmax, 11), cmap="viridis")
+        ax.set(title=GPR_NAMES[k], xlabel="distance, m", ylabel="height, m")
+    fig.colorbar(cs, ax=list(axes), label="throwing error, m")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    _write(path, buf.getvalue())

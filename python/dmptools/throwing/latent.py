@@ -130,3 +130,35 @@ def reproduction_errors(spec: DMP, params: np.ndarray, reproduced: np.ndarray) -
     y1 = spec.rollout(reproduced, int(n.max()))
     mask = np.arange(y0.shape[1])[None, :] < n[:, None]
     return np.where(mask, np.linalg.norm(y1 - y0, axis=2), 0).sum(1) / n
+
+
+def load_latent_spaces(folder) -> dict[str, LatentSpace]:
+    """The spaces written by ``throw-rl latent`` (ae-tanh.pt, ae-linear.pt, pca.npz), validated."""
+    from pathlib import Path
+
+    from sklearn.decomposition import PCA
+
+    folder = Path(folder)
+    spaces = {}
+    for act in ("tanh", "linear"):
+        path = folder / f"ae-{act}.pt"
+        if not path.is_file():
+            raise FileNotFoundError(f"no {path.name} in {folder}: run `dmptools throw-rl latent` first")
+        saved = torch.load(path, map_location="cpu", weights_only=True)
+        model = Autoencoder(activation=act)
+        model.load_state_dict(saved["state_dict"])
+        st = Standardiser.__new__(Standardiser)
+        st.mean, st.scale = saved["mean"].numpy(), saved["scale"].numpy()
+        spaces[f"ae-{act}"] = LatentSpace(f"ae-{act}", st, model.eval())
+    path = folder / "pca.npz"
+    if not path.is_file():
+        raise FileNotFoundError(f"no pca.npz in {folder}: run `dmptools throw-rl latent` first")
+    with np.load(path, allow_pickle=False) as z:
+        pca = PCA(n_components=z["components"].shape[0])
+        pca.components_, pca.mean_ = z["components"], z["pca_mean"]
+        pca.explained_variance_ = z["explained_variance"]
+        pca.n_components_ = z["components"].shape[0]
+        st = Standardiser.__new__(Standardiser)
+        st.mean, st.scale = z["mean"], z["scale"]
+    spaces["pca"] = LatentSpace("pca", st, pca)
+    return spaces
