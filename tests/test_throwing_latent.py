@@ -74,3 +74,36 @@ def test_gpr_command(throws, tmp_path):
     assert len((tmp_path / "gpr" / "gpr.csv").read_text().splitlines()) == 50
     res = runner.invoke(app, ["throw-rl", "gpr", "--latent", str(tmp_path / "none"), "--out", str(tmp_path / "g2")])
     assert res.exit_code == 1 and "throw-rl latent" in res.output
+
+
+def test_rl_in_a_latent_space_improves_its_reward(throws, tmp_path):
+    from dmptools.throwing.dataset import load_dataset
+    from dmptools.throwing.latent import fit_autoencoder
+    from dmptools.throwing.rl import reward, rl_run
+    from dmptools.throwing.sim import ThrowSimulator
+
+    data = load_dataset(throws)
+    P = data.dmp_params
+    ae = fit_autoencoder(P[data.split == 0], P[data.split == 1], epochs=200, patience=30)
+    sim = ThrowSimulator(data.arm)
+    p0 = P[int(np.argmin(np.linalg.norm(data.targets - [2.5, 0.75], axis=1)))]
+    z0 = ae.encode(p0[None])[0]
+    run = rl_run(sim, data.spec, z0, 0.5 * ae.encode(P).std(0), [3.2, 1.0], decode=ae.decode, bounds=(-1, 1),
+                 seed=3, max_rollouts=40, m_best=3)
+    first = sim.throw_dmp(ae.decode(z0[None])[0], data.spec, target=[3.2, 1.0]).miss
+    assert reward(run.misses.min()) > reward(first) and run.misses.min() < 0.5 * first
+    assert len(run.misses) <= 40 and np.all(np.isfinite(run.misses))
+
+
+def test_rl_command(throws, tmp_path):
+    runner = CliRunner()
+    assert runner.invoke(app, ["throw-rl", "latent", "--data", str(throws), "--out", str(tmp_path / "lat"),
+                               "--epochs", "50"]).exit_code == 0
+    res = runner.invoke(app, ["throw-rl", "rl", "--data", str(throws), "--latent", str(tmp_path / "lat"), "--out",
+                              str(tmp_path / "rl"), "--runs", "1", "--max-rollouts", "6", "--jobs", "2"])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((tmp_path / "rl" / "rl.json").read_text())["summary"]
+    assert set(summary) == {"dmp", "pca", "ae-tanh"} and all(v["sessions"] == 3 for v in summary.values())
+    rows = (tmp_path / "rl" / "rl.csv").read_text().splitlines()
+    assert rows[0] == "space,target_distance,target_height,run,rollout,miss_m" and len(rows) > 9
+    assert (tmp_path / "rl" / "rl.png").stat().st_size > 0

@@ -51,3 +51,31 @@ def gpr(
         typer.echo(f"{GPR_NAMES[k]}: {v['mean_m']:.3f} ± {v['std_m']:.3f} m "
                    f"(dissertation {v['published'][0]:.3f} ± {v['published'][1]:.3f})")
     typer.echo(f"wrote {out}")
+
+
+@app.command("rl")
+def rl(
+    data: Path = typer.Option(..., "--data", help="Throwing dataset (the initial throw and the spaces' spread)."),
+    latent: Path = typer.Option(..., "--latent", help="Folder written by `dmptools throw-rl latent`."),
+    out: Path = typer.Option(..., "--out", help="Folder for rl.md/json/csv/png."),
+    runs: int = typer.Option(15, "--runs", min=1, help="Sessions per target and space."),
+    max_rollouts: int = typer.Option(100, "--max-rollouts", min=1, help="Rollouts per session at most."),
+    jobs: int = typer.Option(2, "--jobs", min=1, help="Worker processes (one thread each)."),
+) -> None:
+    """Reward-weighted policy learning in the DMP, PCA and AE spaces; Figs. 3.9 and 3.10."""
+    from rich.progress import Progress
+
+    from dmptools.throwing.experiments import RL_NAMES, rl_experiment
+
+    try:
+        with Progress(transient=True) as bar:
+            task = bar.add_task("RL sessions", total=None)
+            summary = rl_experiment(data, latent, out, runs=runs, max_rollouts=max_rollouts, jobs=jobs,
+                                    progress=lambda k, n: bar.update(task, completed=k, total=n))
+    except (ValueError, OSError) as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(1) from e
+    for k, v in summary.items():
+        typer.echo(f"{RL_NAMES[k]}: {v['rollouts_to_first_hit_mean']:.1f} ± {v['std']:.1f} rollouts to the first hit "
+                   f"({100 * v['hit_share']:.0f} % of sessions hit)")
+    typer.echo(f"wrote {out}")

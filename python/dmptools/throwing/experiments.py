@@ -151,3 +151,123 @@ def _gpr_figure(res: dict, path: Path) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     _write(path, buf.getvalue())
+
+
+RL_TARGETS = ((2.0, 0.5), (3.0, 1.0), (3.5, 1.5))  # like the red crosses of Fig. 3.4
+RL_SIGMA = {"dmp": 0.3, "pca": 0.5, "ae-tanh": 0.5}  # exploration, times the space's spread
+RL_NAMES = {"dmp": "DMP", "pca": "PCA", "ae-tanh": "AE"}
+_WORKER: dict = {}
+
+
+def _rl_setup(data_path: str, latent_dir: str, start: tuple[float, float]) -> None:
+    """Per worker process: the dataset, the spaces, a simulator, and the common initial throw."""
+    from dmptools.throwing.latent import load_latent_spaces
+    from dmptools.throwing.sim import ThrowSimulator
+
+    torch.set_num_threads(1)
+    data = load_dataset(data_path)
+    spaces = load_latent_spaces(latent_dir)
+    j0 = int(np.argmin(np.linalg.norm(data.targets - np.asarray(start), axis=1)))
+    _WORKER.update(data=data, spaces=spaces, sim=ThrowSimulator(data.arm), p0=data.dmp_params[j0])
+
+
+def _rl_job(job: tuple[str, int, int, int]) -> tuple[str, int, int, list[float], int | None]:
+    from dmptools.throwing.rl import rl_run
+
+    space, ti, run, max_rollouts = job
+    w = _WORKER
+    data, p0 = w["data"], w["p0"]
+    if space == "dmp":
+        theta0, spread, decode, bounds = p0, data.dmp_params.std(0), (lambda x: x), None
+    else:
+        s = w["spaces"][space]
+        theta0, spread, decode = s.encode(p0[None])[0], s.encode(data.dmp_params).std(0), s.decode
+        bounds = (-1.0, 1.0) if space.startswith("ae") else None
+    r = rl_run(w["sim"], data.spec, theta0, RL_SIGMA[space] * spread, RL_TARGETS[ti], decode=decode, bounds=bounds,
+               seed=1000 * ti + run, max_rollouts=max_rollouts, m_best=3)
+    return space, ti, run, r.misses.tolist(), r.first_hit
+
+
+def rl_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, out: str | os.PathLike,
+                  runs: int = 15, max_rollouts: int = 100, jobs: int = 2, start=(2.5, 0.75),
+                  progress: Callable[[int, int], None] | None = None) -> dict:
+    """Figs. 3.9 / 3.10: RL in the three spaces, ``runs`` sessions per target from one initial
+    throw, in ``jobs`` worker processes (one thread each); rl.csv, rl.json, rl.md, rl.png."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    out = writable_dir(out)
+    work = [(s, ti, r, max_rollouts) for s in RL_SIGMA for ti in range(len(RL_TARGETS)) for r in range(runs)]
+    results = []
+    args = (str(data_path), str(latent_dir), tuple(start))
+    if jobs <= 1:
+        _rl_setup(*args)
+        for k, job in enumerate(work):
+            results.append(_rl_job(job))
+            if progress:
+                progress(k + 1, len(work))
+    else:
+        with ProcessPoolExecutor(jobs, initializer=_rl_setup, initargs=args) as pool:
+            for k, res in enumerate(pool.map(_rl_job, work)):
+                results.append(res)
+                if progress:
+                    progress(k + 1, len(work))
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["space", "target_distance", "target_height", "run", "rollout", "miss_m"])
+    for space, ti, run, misses, _ in results:
+        for i, m in enumerate(misses):
+            w.writerow([space, *RL_TARGETS[ti], run, i + 1, f"{m:.6g}"])
+    _write(out / "rl.csv", buf.getvalue().encode())
+    summary = {}
+    for space in RL_SIGMA:
+        hits = [h if h is not None else max_rollouts for s, _, _, _, h in results if s == space]
+        n_hit = sum(1 for s, _, _, _, h in results if s == space and h is not None)
+        summary[space] = {"rollouts_to_first_hit_mean": float(np.mean(hits)), "std": float(np.std(hits, ddof=1))
+                          if len(hits) > 1 else 0.0, "hit_share": n_hit / len(hits), "sessions": len(hits)}
+    _write(out / "rl.json", (json.dumps({"targets": RL_TARGETS, "runs": runs, "max_rollouts": max_rollouts,
+                                          "sigma": RL_SIGMA, "summary": summary}, indent=2) + "\n").encode())
+    lines = ["# Reinforcement learning in the three spaces (Figs. 3.9, 3.10)", "",
+             f"{len(RL_TARGETS)} targets x {runs} sessions per space, at most {max_rollouts} rollouts; a hit is a "
+             "miss under 2 cm (sessions without a hit count as the maximum).", "",
+             "| space | rollouts to the first hit | sessions that hit |", "|---|---|---|"]
+    lines += [f"| {RL_NAMES[k]} | {v['rollouts_to_first_hit_mean']:.1f} ± {v['std']:.1f} | "
+              f"{100 * v['hit_share']:.0f} % |" for k, v in summary.items()]
+    _write(out / "rl.md", ("\n".join(lines) + "\n\n![convergence](rl.png)\n").encode())
+    _rl_figure(results, max_rollouts, summary, out / "rl.png")
+    return summary
+
+
+def _rl_figure(results, max_rollouts: int, summary: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11, 4), dpi=100)
+    ax, bx = fig.subplots(1, 2)
+    colours = {"dmp": "tab:green", "pca": "tab:red", "ae-tanh": "tab:blue"}
+    for space, colour in colours.items():
+        curves = []
+        for s, _, _, misses, _ in results:
+            if s == space:
+                m = np.minimum(np.asarray(misses), PENALTY_PLOT)
+                curves.append(np.concatenate([m, np.full(max_rollouts - len(m), m[-1])]))
+        c = np.asarray(curves)
+        mean = c.mean(0)
+        half = 1.96 * c.std(0, ddof=1) / np.sqrt(len(c)) if len(c) > 1 else np.zeros_like(mean)
+        x = np.arange(1, max_rollouts + 1)
+        ax.plot(x, mean, color=colour, label=RL_NAMES[space])
+        ax.fill_between(x, np.maximum(mean - half, 1e-3), mean + half, color=colour, alpha=0.2)
+    ax.set(xlabel="rollout", ylabel="miss, m (after a hit: the hit)", yscale="log", title="convergence (Fig. 3.9)")
+    ax.legend()
+    names = list(summary)
+    bx.bar([RL_NAMES[k] for k in names], [summary[k]["rollouts_to_first_hit_mean"] for k in names],
+           yerr=[summary[k]["std"] for k in names], color=[colours[k] for k in names], capsize=4)
+    bx.set(ylabel="rollouts to the first hit", title="first hit (Fig. 3.10)")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    _write(path, buf.getvalue())
+
+
+PENALTY_PLOT = 2.0  # non-executable throws (10 m) are drawn at 2 m
