@@ -107,3 +107,19 @@ def test_rl_command(throws, tmp_path):
     rows = (tmp_path / "rl" / "rl.csv").read_text().splitlines()
     assert rows[0] == "space,target_distance,target_height,run,rollout,miss_m" and len(rows) > 9
     assert (tmp_path / "rl" / "rl.png").stat().st_size > 0
+
+
+def test_augmentation_lowers_the_throwing_error(throws, tmp_path):
+    from dmptools.throwing import Arm
+    from dmptools.throwing.gpr import augmentation_run
+
+    misses = augmentation_run(None, Arm(), seed=1, additions=25)  # the DMP space
+    assert misses.shape == (25,) and misses[-10:].mean() < misses[:5].mean()
+    runner = CliRunner()
+    assert runner.invoke(app, ["throw-rl", "latent", "--data", str(throws), "--out", str(tmp_path / "lat"),
+                               "--epochs", "50"]).exit_code == 0
+    res = runner.invoke(app, ["throw-rl", "augment", "--data", str(throws), "--latent", str(tmp_path / "lat"),
+                              "--out", str(tmp_path / "aug"), "--repetitions", "1", "--additions", "4"])
+    assert res.exit_code == 0, res.output
+    assert set(json.loads((tmp_path / "aug" / "aug.json").read_text())["summary"]) == {"dmp", "pca", "ae-tanh"}
+    assert len((tmp_path / "aug" / "aug.csv").read_text().splitlines()) == 1 + 3 * 4

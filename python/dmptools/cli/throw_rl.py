@@ -79,3 +79,31 @@ def rl(
         typer.echo(f"{RL_NAMES[k]}: {v['rollouts_to_first_hit_mean']:.1f} ± {v['std']:.1f} rollouts to the first hit "
                    f"({100 * v['hit_share']:.0f} % of sessions hit)")
     typer.echo(f"wrote {out}")
+
+
+@app.command("augment")
+def augment(
+    data: Path = typer.Option(..., "--data", help="Throwing dataset (its arm)."),
+    latent: Path = typer.Option(..., "--latent", help="Folder written by `dmptools throw-rl latent`."),
+    out: Path = typer.Option(..., "--out", help="Folder for aug.md/json/csv/png."),
+    repetitions: int = typer.Option(20, "--repetitions", min=1, help="Repetitions per space."),
+    additions: int = typer.Option(50, "--additions", min=1, help="Random targets added per repetition."),
+    jobs: int = typer.Option(2, "--jobs", min=1, help="Worker processes (one thread each)."),
+) -> None:
+    """Incremental dataset augmentation for GPR (Algorithm 3.1) in the three spaces; Fig. 3.14."""
+    from rich.progress import Progress
+
+    from dmptools.throwing.experiments import RL_NAMES, augmentation_experiment
+
+    try:
+        with Progress(transient=True) as bar:
+            task = bar.add_task("augmentation runs", total=None)
+            summary = augmentation_experiment(data, latent, out, repetitions, additions, jobs,
+                                              progress=lambda k, n: bar.update(task, completed=k, total=n))
+    except (ValueError, OSError) as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(1) from e
+    for k, v in summary.items():
+        typer.echo(f"{RL_NAMES[k]}: mean miss {v['first_10_mean_m']:.3f} m over the first 10 added throws, "
+                   f"{v['last_mean_m']:.3f} m over the last {v['last_n']}")
+    typer.echo(f"wrote {out}")

@@ -271,3 +271,80 @@ def _rl_figure(results, max_rollouts: int, summary: dict, path: Path) -> None:
 
 
 PENALTY_PLOT = 2.0  # non-executable throws (10 m) are drawn at 2 m
+
+
+def _aug_job(job: tuple[str, int, int]) -> tuple[str, int, list[float]]:
+    from dmptools.throwing.gpr import augmentation_run
+
+    space, rep, additions = job
+    w = _WORKER
+    sp = None if space == "dmp" else w["spaces"][space]
+    return space, rep, augmentation_run(sp, w["data"].arm, seed=rep, additions=additions).tolist()
+
+
+def augmentation_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, out: str | os.PathLike,
+                            repetitions: int = 20, additions: int = 50, jobs: int = 2,
+                            progress: Callable[[int, int], None] | None = None) -> dict:
+    """Algorithm 3.1 / Fig. 3.14 in the three spaces; aug.csv, aug.json, aug.md, aug.png in ``out``."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    out = writable_dir(out)
+    work = [(s, r, additions) for s in RL_SIGMA for r in range(repetitions)]
+    args = (str(data_path), str(latent_dir), (2.5, 0.75))
+    results = []
+    if jobs <= 1:
+        _rl_setup(*args)
+        for k, job in enumerate(work):
+            results.append(_aug_job(job))
+            if progress:
+                progress(k + 1, len(work))
+    else:
+        with ProcessPoolExecutor(jobs, initializer=_rl_setup, initargs=args) as pool:
+            for k, res in enumerate(pool.map(_aug_job, work)):
+                results.append(res)
+                if progress:
+                    progress(k + 1, len(work))
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["space", "repetition", "added", "miss_m"])
+    for space, rep, misses in results:
+        for i, m in enumerate(misses):
+            w.writerow([space, rep, i + 1, f"{m:.6g}"])
+    _write(out / "aug.csv", buf.getvalue().encode())
+    curves = {s: np.array([m for sp, _, m in results if sp == s]) for s in RL_SIGMA}
+    tail = max(1, additions // 5)
+    summary = {s: {"first_10_mean_m": float(c[:, :10].mean()), "last_mean_m": float(c[:, -tail:].mean()),
+                   "last_n": tail, "repetitions": len(c)} for s, c in curves.items()}
+    _write(out / "aug.json", (json.dumps({"repetitions": repetitions, "additions": additions, "summary": summary},
+                                         indent=2) + "\n").encode())
+    lines = ["# Incremental dataset augmentation (Algorithm 3.1, Fig. 3.14)", "",
+             f"{repetitions} repetitions per space, 4 initial throws, {additions} random targets each.", "",
+             f"| space | mean miss, first 10 throws, m | mean miss, last {tail}, m |", "|---|---|---|"]
+    lines += [f"| {RL_NAMES[k]} | {v['first_10_mean_m']:.3f} | {v['last_mean_m']:.3f} |" for k, v in summary.items()]
+    _write(out / "aug.md", ("\n".join(lines) + "\n\n![augmentation](aug.png)\n").encode())
+    _aug_figure(curves, out / "aug.png")
+    return summary
+
+
+def _aug_figure(curves: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6, 4), dpi=100)
+    ax = fig.subplots()
+    colours = {"dmp": "tab:green", "pca": "tab:red", "ae-tanh": "tab:blue"}
+    for space, c in curves.items():
+        x = np.arange(1, c.shape[1] + 1)
+        mean = c.mean(0)
+        half = 1.96 * c.std(0, ddof=1) / np.sqrt(len(c)) if len(c) > 1 else np.zeros_like(mean)
+        ax.plot(x, mean, color=colours[space], label=RL_NAMES[space])
+        ax.fill_between(x, np.maximum(mean - half, 1e-4), mean + half, color=colours[space], alpha=0.2)
+    ax.set(xlabel="throws added to the GPR training set", ylabel="miss, m", yscale="log",
+           title="incremental dataset augmentation (Fig. 3.14)")
+    ax.legend()
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    _write(path, buf.getvalue())
