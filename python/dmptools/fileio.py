@@ -41,3 +41,14 @@ def writable_dir(path: str | os.PathLike, error: type[Exception] = ValueError) -
     if not os.access(path, os.W_OK | os.X_OK):
         raise error(f"{path} is not writable")
     return path
+
+
+def save_figure(fig, path: str | os.PathLike) -> Path:
+    """A matplotlib figure written as PNG, atomically."""
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    with atomic_file(path) as f:
+        f.write(buf.getvalue())
+    return Path(path)

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from dmptools.fileio import atomic_file, writable_dir
+from dmptools.fileio import atomic_file, save_figure, writable_dir
 from dmptools.throwing.dataset import load_dataset
 from dmptools.throwing.latent import fit_autoencoder, fit_pca, reproduction_errors
 
@@ -90,9 +90,7 @@ def _latent_figure(z: np.ndarray, distance: np.ndarray, path: Path) -> None:
     sc = ax.scatter(z[:, 0], z[:, 1], z[:, 2], c=distance, s=2, cmap="viridis")
     fig.colorbar(sc, ax=ax, label="target distance, m", shrink=0.7)
     ax.set(xlabel="z1", ylabel="z2", zlabel="z3", title="autoencoder latent space (Fig. 3.7)")
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    _write(path, buf.getvalue())
+    save_figure(fig, path)
 
 
 PUBLISHED_TABLE_3_2 = {"dmp": (0.046, 0.029), "ae-tanh": (0.024, 0.015), "pca": (0.030, 0.019)}
@@ -148,9 +146,7 @@ def _gpr_figure(res: dict, path: Path) -> None:
         cs = ax.contourf(d, h, v["errors"].reshape(n, n), levels=np.linspace(0, vmax, 11), cmap="viridis")
         ax.set(title=GPR_NAMES[k], xlabel="distance, m", ylabel="height, m")
     fig.colorbar(cs, ax=list(axes), label="throwing error, m")
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    _write(path, buf.getvalue())
+    save_figure(fig, path)
 
 
 RL_TARGETS = ((2.0, 0.5), (3.0, 1.0), (3.5, 1.5))  # like the red crosses of Fig. 3.4
@@ -169,6 +165,30 @@ def _rl_setup(data_path: str, latent_dir: str, start: tuple[float, float]) -> No
     spaces = load_latent_spaces(latent_dir)
     j0 = int(np.argmin(np.linalg.norm(data.targets - np.asarray(start), axis=1)))
     _WORKER.update(data=data, spaces=spaces, sim=ThrowSimulator(data.arm), p0=data.dmp_params[j0])
+
+
+def _run_jobs(fn, work: list, setup_args: tuple, jobs: int, progress) -> list:
+    """fn over ``work`` in ``jobs`` worker processes set up by _rl_setup (in order), or in this
+    process when jobs is 1; ``progress(done, total)`` after each."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    pool = None
+    if jobs <= 1:
+        _rl_setup(*setup_args)
+        outputs = map(fn, work)
+    else:
+        pool = ProcessPoolExecutor(jobs, initializer=_rl_setup, initargs=setup_args)
+        outputs = pool.map(fn, work)
+    results = []
+    try:
+        for k, res in enumerate(outputs):
+            results.append(res)
+            if progress:
+                progress(k + 1, len(work))
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    return results
 
 
 def _rl_job(job: tuple[str, int, int, int]) -> tuple[str, int, int, list[float], int | None]:
@@ -193,24 +213,9 @@ def rl_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, o
                   progress: Callable[[int, int], None] | None = None) -> dict:
     """Figs. 3.9 / 3.10: RL in the three spaces, ``runs`` sessions per target from one initial
     throw, in ``jobs`` worker processes (one thread each); rl.csv, rl.json, rl.md, rl.png."""
-    from concurrent.futures import ProcessPoolExecutor
-
     out = writable_dir(out)
     work = [(s, ti, r, max_rollouts) for s in RL_SIGMA for ti in range(len(RL_TARGETS)) for r in range(runs)]
-    results = []
-    args = (str(data_path), str(latent_dir), tuple(start))
-    if jobs <= 1:
-        _rl_setup(*args)
-        for k, job in enumerate(work):
-            results.append(_rl_job(job))
-            if progress:
-                progress(k + 1, len(work))
-    else:
-        with ProcessPoolExecutor(jobs, initializer=_rl_setup, initargs=args) as pool:
-            for k, res in enumerate(pool.map(_rl_job, work)):
-                results.append(res)
-                if progress:
-                    progress(k + 1, len(work))
+    results = _run_jobs(_rl_job, work, (str(data_path), str(latent_dir), tuple(start)), jobs, progress)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["space", "target_distance", "target_height", "run", "rollout", "miss_m"])
@@ -265,9 +270,7 @@ def _rl_figure(results, max_rollouts: int, summary: dict, path: Path) -> None:
            yerr=[summary[k]["std"] for k in names], color=[colours[k] for k in names], capsize=4)
     bx.set(ylabel="rollouts to the first hit", title="first hit (Fig. 3.10)")
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    _write(path, buf.getvalue())
+    save_figure(fig, path)
 
 
 PENALTY_PLOT = 2.0  # non-executable throws (10 m) are drawn at 2 m
@@ -286,24 +289,9 @@ def augmentation_experiment(data_path: str | os.PathLike, latent_dir: str | os.P
                             repetitions: int = 20, additions: int = 50, jobs: int = 2,
                             progress: Callable[[int, int], None] | None = None) -> dict:
     """Algorithm 3.1 / Fig. 3.14 in the three spaces; aug.csv, aug.json, aug.md, aug.png in ``out``."""
-    from concurrent.futures import ProcessPoolExecutor
-
     out = writable_dir(out)
     work = [(s, r, additions) for s in RL_SIGMA for r in range(repetitions)]
-    args = (str(data_path), str(latent_dir), (2.5, 0.75))
-    results = []
-    if jobs <= 1:
-        _rl_setup(*args)
-        for k, job in enumerate(work):
-            results.append(_aug_job(job))
-            if progress:
-                progress(k + 1, len(work))
-    else:
-        with ProcessPoolExecutor(jobs, initializer=_rl_setup, initargs=args) as pool:
-            for k, res in enumerate(pool.map(_aug_job, work)):
-                results.append(res)
-                if progress:
-                    progress(k + 1, len(work))
+    results = _run_jobs(_aug_job, work, (str(data_path), str(latent_dir), (2.5, 0.75)), jobs, progress)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["space", "repetition", "added", "miss_m"])
@@ -345,6 +333,4 @@ def _aug_figure(curves: dict, path: Path) -> None:
            title="incremental dataset augmentation (Fig. 3.14)")
     ax.legend()
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    _write(path, buf.getvalue())
+    save_figure(fig, path)

@@ -3,13 +3,12 @@
 
 from __future__ import annotations
 
-import io
 import os
 from pathlib import Path
 
 import numpy as np
 
-from dmptools.fileio import atomic_file
+from dmptools.fileio import save_figure
 from dmptools.throwing.ballistics import flight
 from dmptools.throwing.dataset import ThrowingDataset
 from dmptools.throwing.trajectory import throw_polynomial
@@ -54,8 +53,4 @@ def write_dataset_figure(data: ThrowingDataset, path: str | os.PathLike, example
     ax.legend(fontsize=8, loc="upper left")
     axq.legend(fontsize=8)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    with atomic_file(path) as f:
-        f.write(buf.getvalue())
-    return Path(path)
+    return save_figure(fig, path)

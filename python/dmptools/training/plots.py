@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
-from dmptools.fileio import atomic_file
+from dmptools.fileio import save_figure
 
 
 def write_loss_plot(rows: list[dict], path: Path, title: str = "") -> Path:
@@ -34,8 +33,4 @@ def write_loss_plot(rows: list[dict], path: Path, title: str = "") -> Path:
         if rows:
             ax.legend(fontsize=8)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    with atomic_file(path) as f:
-        f.write(buf.getvalue())
-    return Path(path)
+    return save_figure(fig, path)
