@@ -60,7 +60,7 @@ def main() -> None:
     release_s = time.perf_counter() - t0
     rng = np.random.default_rng(0)
     sample = rng.choice(len(grid), args.baseline_targets, replace=False)
-    seeds = _seeds(arm, 6, 4).numpy()
+    seeds = _seeds(arm, 6, 4)
     t0 = time.perf_counter()
     ref = np.array([scipy_release(arm, grid[j], seeds) for j in sample])
     per_target = (time.perf_counter() - t0) / len(sample)
@@ -82,6 +82,19 @@ def main() -> None:
     t0 = time.perf_counter()
     misses = np.array([sim.throw_dmp(data.dmp_params[j], data.spec, target=data.targets[j]).miss for j in pick])
     rate = len(pick) / (time.perf_counter() - t0)
+    from dmptools.throwing.trajectory import throw_polynomial
+
+    for holder in ("decelerate", "contact"):  # the planned throws themselves, both holders
+        hsim = ThrowSimulator(arm, holder=holder)
+        res = []
+        for j in pick[:100]:
+            t = np.arange(len(data.trajectories[j])) * data.spec.dt
+            q, qd, _ = throw_polynomial(data.q_release[j], data.qd_release[j], data.t_release[j], data.t_end[j], t)
+            r = hsim.throw(t, q, qd, target=data.targets[j])
+            res.append((r.miss, r.t_release / data.t_release[j]))
+        m, late = np.array(res).T
+        print(f"planned throws, holder={holder!r} ({len(m)}): miss median {np.median(m):.3f} m, max {m.max():.3f} m; "
+              f"release time / planned t_r median {np.median(late):.2f}")
     print(f"\nMuJoCo, one thread: {rate:.1f} simulated DMP throws per second (target >= 20; {len(pick)} throws, "
           f"1 ms steps, flight until the ball falls away from the target); miss median {np.median(misses):.3f} m, "
           f"90th percentile {np.percentile(misses, 90):.3f} m")

@@ -128,7 +128,6 @@ def test_release_solution_hits_the_target_within_limits():
 def test_release_is_as_good_as_a_scipy_multistart():
     """(3.24) is not convex; the grid-seeded batched solver finds the minimum that 30 random
     L-BFGS-B starts find."""
-    import torch
     from scipy.optimize import minimize
 
     from dmptools.throwing.optimal_release import ALPHA_RANGE, _evaluate, solve_release
@@ -139,7 +138,7 @@ def test_release_is_as_good_as_a_scipy_multistart():
     ours = solve_release(arm, targets).cost
 
     def f(x, tg):
-        c = _evaluate(arm, torch.tensor(x[None, :3]), torch.tensor(x[None, 3]), torch.tensor(tg[None]))[0].item()
+        c = float(_evaluate(arm, x[None, :3], x[None, 3], tg[None])[0][0])
         return c if np.isfinite(c) else 1e6
 
     bounds = list(zip(arm.q_min, arm.q_max)) + [ALPHA_RANGE]

@@ -179,7 +179,7 @@ def dmp_rollout(params: torch.Tensor, spec: DMP, n_steps: int, backend: str = "a
         raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
     if _use_cpp(backend, params):
         return _DMPRolloutCpp.apply(params, spec, int(n_steps))
-    _check_values_torch(params, spec.n_dims * spec.n_basis)
+    _check_values_torch(params, spec.tau_index)
     return _DMPRolloutTorch.apply(params, spec, int(n_steps))
 
 
@@ -199,7 +199,7 @@ def dmp_trajectory_loss(
     if _use_cpp(backend, params, targets):
         losses = _DMPTrajectoryLossCpp.apply(params, targets, lengths, spec)
     else:
-        _check_values_torch(params, spec.n_dims * spec.n_basis)
+        _check_values_torch(params, spec.tau_index)
         y = _DMPRolloutTorch.apply(params, spec, targets.shape[1])
         losses = _masked_half_mse(y, targets, lengths)
     return _reduce(losses, reduction)

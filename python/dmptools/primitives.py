@@ -166,6 +166,11 @@ class DMP(_Spec):
     def n_params(self) -> int:
         return self.n_dims * self.n_basis + 1 + 2 * self.n_dims
 
+    @property
+    def tau_index(self) -> int:
+        """Position of tau in the parameter vector (after the weights)."""
+        return self.n_dims * self.n_basis
+
     def pack(self, w, tau, g, y0) -> np.ndarray:
         """w (B, d, N), tau (B,), g (B, d), y0 (B, d) -> params (B, P)."""
         w = np.asarray(w, dtype=np.float64)

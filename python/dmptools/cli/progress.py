@@ -31,3 +31,12 @@ def epoch_progress() -> Iterator:
             shown["bar"].update(shown["task"], completed=row["epoch"], info=info)
 
         yield update
+
+
+@contextmanager
+def count_progress(label: str) -> Iterator:
+    """Yields ``update(done, total)`` for a transient bar over a count of jobs (RL sessions,
+    augmentation runs)."""
+    with Progress(transient=True) as bar:
+        task = bar.add_task(label, total=None)
+        yield lambda done, total: bar.update(task, completed=done, total=total)

@@ -3,12 +3,23 @@
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
 
 import typer
 
 app = typer.Typer(help="Robot ball throwing (chapter 3): latent spaces, reinforcement learning, GPR.",
                   no_args_is_help=True)
+
+
+@contextmanager
+def _errors_as_messages():
+    """A user-facing error (bad file, bad folder, bad value) as one line and exit code 1."""
+    try:
+        yield
+    except (ValueError, OSError) as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(1) from e
 
 
 @app.command("latent")
@@ -22,11 +33,8 @@ def latent(
     """Autoencoder (tanh and linear) and PCA latent spaces; Table 3.1 and Fig. 3.7."""
     from dmptools.throwing.experiments import NAMES, latent_experiment
 
-    try:
+    with _errors_as_messages():
         result = latent_experiment(data, out, epochs=epochs, patience=patience, seed=seed, progress=typer.echo)
-    except (ValueError, OSError) as e:
-        typer.echo(f"error: {e}", err=True)
-        raise typer.Exit(1) from e
     for k, v in result["table_3_1"].items():
         typer.echo(f"{NAMES[k]}: {v['mean_rad']:.4f} ± {v['std_rad']:.4f} rad "
                    f"(dissertation {v['published'][0]:.4f} ± {v['published'][1]:.4f})")
@@ -42,11 +50,8 @@ def gpr(
     """GPR from target to parameters in the DMP, AE and PCA spaces; Table 3.2 and Fig. 3.13."""
     from dmptools.throwing.experiments import GPR_NAMES, gpr_table_experiment
 
-    try:
+    with _errors_as_messages():
         table = gpr_table_experiment(latent, out, seed=seed, progress=lambda k: typer.echo(f"done: {GPR_NAMES[k]}"))
-    except (ValueError, OSError) as e:
-        typer.echo(f"error: {e}", err=True)
-        raise typer.Exit(1) from e
     for k, v in table.items():
         typer.echo(f"{GPR_NAMES[k]}: {v['mean_m']:.3f} ± {v['std_m']:.3f} m "
                    f"(dissertation {v['published'][0]:.3f} ± {v['published'][1]:.3f})")
@@ -63,18 +68,11 @@ def rl(
     jobs: int = typer.Option(2, "--jobs", min=1, help="Worker processes (one thread each)."),
 ) -> None:
     """Reward-weighted policy learning in the DMP, PCA and AE spaces; Figs. 3.9 and 3.10."""
-    from rich.progress import Progress
-
+    from dmptools.cli.progress import count_progress
     from dmptools.throwing.experiments import RL_NAMES, rl_experiment
 
-    try:
-        with Progress(transient=True) as bar:
-            task = bar.add_task("RL sessions", total=None)
-            summary = rl_experiment(data, latent, out, runs=runs, max_rollouts=max_rollouts, jobs=jobs,
-                                    progress=lambda k, n: bar.update(task, completed=k, total=n))
-    except (ValueError, OSError) as e:
-        typer.echo(f"error: {e}", err=True)
-        raise typer.Exit(1) from e
+    with _errors_as_messages(), count_progress("RL sessions") as progress:
+        summary = rl_experiment(data, latent, out, runs=runs, max_rollouts=max_rollouts, jobs=jobs, progress=progress)
     for k, v in summary.items():
         typer.echo(f"{RL_NAMES[k]}: {v['rollouts_to_first_hit_mean']:.1f} ± {v['std']:.1f} rollouts to the first hit "
                    f"({100 * v['hit_share']:.0f} % of sessions hit)")
@@ -91,18 +89,11 @@ def augment(
     jobs: int = typer.Option(2, "--jobs", min=1, help="Worker processes (one thread each)."),
 ) -> None:
     """Incremental dataset augmentation for GPR (Algorithm 3.1) in the three spaces; Fig. 3.14."""
-    from rich.progress import Progress
-
+    from dmptools.cli.progress import count_progress
     from dmptools.throwing.experiments import RL_NAMES, augmentation_experiment
 
-    try:
-        with Progress(transient=True) as bar:
-            task = bar.add_task("augmentation runs", total=None)
-            summary = augmentation_experiment(data, latent, out, repetitions, additions, jobs,
-                                              progress=lambda k, n: bar.update(task, completed=k, total=n))
-    except (ValueError, OSError) as e:
-        typer.echo(f"error: {e}", err=True)
-        raise typer.Exit(1) from e
+    with _errors_as_messages(), count_progress("augmentation runs") as progress:
+        summary = augmentation_experiment(data, latent, out, repetitions, additions, jobs, progress=progress)
     for k, v in summary.items():
         typer.echo(f"{RL_NAMES[k]}: mean miss {v['first_10_mean_m']:.3f} m over the first 10 added throws, "
                    f"{v['last_mean_m']:.3f} m over the last {v['last_n']}")

@@ -131,7 +131,8 @@ def uniform_path(trajectory: np.ndarray, n: int) -> np.ndarray:
 
 
 def assemble(images: np.ndarray, labels: np.ndarray, trajectories: Sequence[np.ndarray], split: np.ndarray,
-             manifest: dict, dmp: DMP, aldmp: ALDMP, path_points: int = 200) -> DigitDataset:
+             manifest: dict, dmp: DMP, aldmp: ALDMP, path_points: int = 200, digit_images: np.ndarray | None = None,
+             digit_offsets: np.ndarray | None = None) -> DigitDataset:
     """Fits DMPs to the trajectories and normalized AL-DMPs to their paths (batched, C++) and
     packs everything with the manifest into a DigitDataset.
 
@@ -157,7 +158,8 @@ def assemble(images: np.ndarray, labels: np.ndarray, trajectories: Sequence[np.n
         split=np.asarray(split, np.int8), traj_points=np.concatenate(list(trajectories)).astype(np.float32),
         traj_offsets=_offsets(lengths), path_points=flat(fit.points), path_s=flat(fit.grid), path_dy=flat(fit.dy),
         path_ddy=flat(fit.ddy), path_offsets=_offsets(fit.lengths), dmp_params=params, dmp_error=dmp_error,
-        aldmp_params=fit.params, aldmp_error=aldmp_error, manifest=manifest)
+        aldmp_params=fit.params, aldmp_error=aldmp_error, manifest=manifest, digit_images=digit_images,
+        digit_offsets=digit_offsets)
     data.validate()
     return data
 
@@ -190,11 +192,8 @@ def generate_digits(settings: DigitSettings, progress: Callable[[int], None] | N
         digit_images = images
         images, trajectories, offsets = _onto_backgrounds(images, trajectories, split, s)
     dmp = DMP(dt=s.dt, fit_method="trajectory")  # weights that minimise (2.36) for the stored data
-    data = assemble(images, labels, trajectories, split, {"variant": s.variant, "settings": _jsonable(s), "seed": s.seed},
-                    dmp, ALDMP())
-    data.digit_images, data.digit_offsets = digit_images, offsets
-    data.validate()
-    return data
+    return assemble(images, labels, trajectories, split, {"variant": s.variant, "settings": _jsonable(s), "seed": s.seed},
+                    dmp, ALDMP(), digit_images=digit_images, digit_offsets=offsets)
 
 
 def _onto_backgrounds(images, trajectories, split, s: DigitSettings):

@@ -29,7 +29,7 @@ def trajectory(spec, params: np.ndarray, duration: float, dt: float = 0.01) -> t
     """t (n,), y (n, d): a DMP over its own tau; a normalized AL-DMP over ``duration`` seconds with
     the quintic schedule of 2.1.5."""
     if isinstance(spec, DMP):
-        n = int(round(params[spec.n_dims * spec.n_basis] / spec.dt)) + 1
+        n = int(round(params[spec.tau_index] / spec.dt)) + 1
         return np.arange(n) * spec.dt, spec.rollout(params, n)
     t, y, _, _ = spec.execute(params, duration, dt)
     return t, y

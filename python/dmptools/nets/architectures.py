@@ -14,20 +14,8 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
+from dmptools.nets.classifier import classifier_features, feature_size
 from dmptools.nets.head import ParameterHead
-
-
-def classifier_features() -> nn.Sequential:
-    """Conv 5x5 -> 10 maps, max pool 2x2, ReLU, conv 5x5 -> 20 maps, max pool 2x2, ReLU (2.4.2)."""
-    return nn.Sequential(
-        nn.Conv2d(1, 10, kernel_size=5), nn.MaxPool2d(2), nn.ReLU(),
-        nn.Conv2d(10, 20, kernel_size=5), nn.MaxPool2d(2), nn.ReLU(),
-    )
-
-
-def feature_size(image_size: int) -> int:
-    """Side of the classifier features' maps for a square input: ((H - 4) // 2 - 4) // 2."""
-    return ((image_size - 4) // 2 - 4) // 2
 
 
 def mlp(sizes: Sequence[int]) -> nn.Sequential:

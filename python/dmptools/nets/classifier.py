@@ -13,6 +13,20 @@ import torch
 from torch import nn
 
 
+def classifier_features() -> nn.Sequential:
+    """Conv 5x5 -> 10 maps, max pool 2x2, ReLU, conv 5x5 -> 20 maps, max pool 2x2, ReLU (2.4.2):
+    shared by the classifier and the CIMEDNet / CIMEDNet+ / VIMEDNet encoders."""
+    return nn.Sequential(
+        nn.Conv2d(1, 10, kernel_size=5), nn.MaxPool2d(2), nn.ReLU(),
+        nn.Conv2d(10, 20, kernel_size=5), nn.MaxPool2d(2), nn.ReLU(),
+    )
+
+
+def feature_size(side: int) -> int:
+    """Side of the features' maps for an input side: ((H - 4) // 2 - 4) // 2."""
+    return ((side - 4) // 2 - 4) // 2
+
+
 class DigitClassifier(nn.Module):
     """Grey image (B, 1, H, W) or (B, H, W) -> log-probabilities of the 10 digits (B, 10).
 
@@ -27,14 +41,11 @@ class DigitClassifier(nn.Module):
     def __init__(self, image_size: int | tuple[int, int] = 40, n_classes: int = 10, dropout: float = 0.5):
         super().__init__()
         h, w = (image_size, image_size) if isinstance(image_size, int) else image_size
-        fh, fw = ((h - 4) // 2 - 4) // 2, ((w - 4) // 2 - 4) // 2
+        fh, fw = feature_size(h), feature_size(w)
         if fh < 1 or fw < 1:
             raise ValueError(f"image_size must be at least 16 x 16 px, got {h} x {w}")
         self.image_size = (h, w)
-        self.features = nn.Sequential(
-            nn.Conv2d(1, 10, kernel_size=5), nn.MaxPool2d(2), nn.ReLU(),
-            nn.Conv2d(10, 20, kernel_size=5), nn.MaxPool2d(2), nn.ReLU(),
-        )
+        self.features = classifier_features()
         self.head = nn.Sequential(
             nn.Dropout(dropout), nn.Flatten(),
             nn.Linear(20 * fh * fw, 320), nn.ReLU(),

@@ -87,5 +87,5 @@ class ParameterHead(nn.Module):
 def head_for(spec: DMP | ALDMP) -> ParameterHead:
     """The head of a primitive spec: tau floored for a DMP, none for a normalized AL-DMP."""
     if isinstance(spec, DMP):
-        return ParameterHead(spec.n_params, spec.n_dims * spec.n_basis, tau_floor(spec))
+        return ParameterHead(spec.n_params, spec.tau_index, tau_floor(spec))
     return ParameterHead(spec.n_params)

@@ -63,7 +63,9 @@ class Arm:
 
     def fk(self, q) -> np.ndarray:
         """Ball position p (..., 2) for joint angles q (..., 3)."""
-        return self.joints(q)[..., -1, :]
+        phi = np.cumsum(_angles(q), axis=-1)
+        l = np.asarray(self.links)
+        return np.stack([-(l * np.sin(phi)).sum(-1), self.shoulder_height + (l * np.cos(phi)).sum(-1)], -1)
 
     def jacobian(self, q) -> np.ndarray:
         """dp/dq (..., 2, 3): column j sums the links from joint j outwards."""

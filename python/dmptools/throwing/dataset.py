@@ -103,7 +103,7 @@ class ThrowingDataset:
         o = self.traj_offsets
         expect(n == 0 or (o[0] == 0 and np.all(np.diff(o) > 0) and o[-1] == len(self.traj_points)),
                "traj_offsets do not index traj_points")
-        tau = self.dmp_params[:, self.spec.n_dims * self.spec.n_basis]
+        tau = self.dmp_params[:, self.spec.tau_index]
         expect(bool(np.all(tau > 0)), "tau in dmp_params must be positive")
         expect(bool(np.all((self.t_release > 0) & (self.t_end > self.t_release))), "need 0 < t_release < t_end")
         expect(set(np.unique(self.split)) <= {0, 1, 2}, "split holds codes other than 0, 1, 2")

@@ -122,10 +122,10 @@ def fit_autoencoder(train: np.ndarray, val: np.ndarray, activation: str = "tanh"
 
 def reproduction_errors(spec: DMP, params: np.ndarray, reproduced: np.ndarray) -> np.ndarray:
     """(3.32) per DMP: mean over the original's samples of |y_reproduced - y_original| (rad)."""
-    tau = params[:, spec.n_dims * spec.n_basis]
+    tau = params[:, spec.tau_index]
     n = np.maximum(np.round(tau / spec.dt).astype(int) + 1, 2)
     reproduced = reproduced.copy()
-    reproduced[:, spec.n_dims * spec.n_basis] = np.maximum(reproduced[:, spec.n_dims * spec.n_basis], 1e-3)
+    reproduced[:, spec.tau_index] = np.maximum(reproduced[:, spec.tau_index], 1e-3)
     y0 = spec.rollout(params, int(n.max()))
     y1 = spec.rollout(reproduced, int(n.max()))
     mask = np.arange(y0.shape[1])[None, :] < n[:, None]

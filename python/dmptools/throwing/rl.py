@@ -37,7 +37,7 @@ def executable(sim: ThrowSimulator, spec, params: np.ndarray) -> bool:
     """Whether the DMP's rollout stays within the arm's joint position and velocity limits."""
     if not np.all(np.isfinite(params)):
         return False
-    tau = params[spec.n_dims * spec.n_basis]
+    tau = params[spec.tau_index]
     if not (spec.dt < tau < 10.0):
         return False
     y, yd, _ = spec.rollout(params, int(round(tau / spec.dt)) + 1, derivatives=True)

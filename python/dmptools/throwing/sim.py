@@ -150,7 +150,7 @@ class ThrowSimulator:
             raise ValueError(f"params must be one {spec.n_params}-vector of a 3-joint DMP, got shape {p.shape}")
         if not np.all(np.isfinite(p)):
             raise ValueError("params hold NaN or inf")
-        tau = p[spec.n_dims * spec.n_basis]
+        tau = p[spec.tau_index]
         if not tau > 0:
             raise ValueError(f"tau must be positive, got {tau}")
         n = int(round(tau / spec.dt)) + 1

@@ -14,7 +14,7 @@ import numpy as np
 
 from dmptools.throwing.arm import Arm
 from dmptools.throwing.optimal_release import solve_release
-from dmptools.throwing.trajectory import MIN_DURATION, throw_polynomial, throw_timing
+from dmptools.throwing.trajectory import throw_polynomial, throw_timing
 
 GRID = {"distance": (1.5, 4.5), "height": (0.0, 2.0), "per_metre": 48}  # 3.4.1
 
@@ -81,6 +81,5 @@ def generate_throws(arm: Arm, targets, dt: float = 0.01, tilt_tol: float = 1e-6,
         trajs.append(y)
         vels.append(yd)
     keep = np.asarray(keep, dtype=np.int64)
-    assert t_r[keep].min(initial=np.inf) >= MIN_DURATION / 2
     return Throws(targets[keep], r.q[keep], r.qd[keep], t_r[keep], 2 * t_r[keep], r.alpha[keep], trajs, vels,
                   reasons)

@@ -48,12 +48,8 @@ def translate_params(params: np.ndarray, offsets: np.ndarray, spec: DMP | ALDMP)
 
     The unscaled and the scaled forcing terms are both unchanged by a common shift of y0, g and y,
     so the weights (and tau, y'0) stay as they are."""
-    p = np.array(params, dtype=np.float64)
-    d, N = spec.n_dims, spec.n_basis
-    g = d * N + 1 if isinstance(spec, DMP) else d * N  # DMP: [w, tau, g, y0]; AL-DMP: [w, g, y0, y'0]
-    p[:, g : g + d] += offsets
-    p[:, g + d : g + 2 * d] += offsets
-    return p
+    parts = spec.unpack(params)  # the layout is defined once, in dmptools.primitives
+    return spec.pack(**{**parts, "g": parts["g"] + offsets, "y0": parts["y0"] + offsets})
 
 
 class TrainingData:
