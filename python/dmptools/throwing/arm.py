@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 DEG = math.pi / 180
+QD_SCALE = 2.32  # joint velocity limits over the PA-10's (docs/throwing.md: calibrated to 9,824 throws)
 
 
 @dataclass(frozen=True)
@@ -29,15 +30,16 @@ class Arm:
 
     shoulder_height: S2 above the floor (PA-10: 0.317 m); links: S2-E1 0.45 m, E1-W1 0.48 m
     (PA-10), W1 to the ball centre 0.15 m (flange 0.07 m plus the holder). Position limits of the
-    PA-10's S2, E1, W1; velocity limits three times the PA-10's 1, 2 and 2 pi rad/s (with the
-    quoted ones almost no target of the grid of 3.4.1 is reachable).
+    PA-10's S2, E1, W1; velocity limits 2.32 times the PA-10's 1, 2 and 2 pi rad/s, calibrated so
+    that the grid of 3.4.1 keeps about the dissertation's 9,824 throws (with the quoted limits almost
+    no target of the grid is reachable; docs/throwing.md gives the sweep).
     """
 
     shoulder_height: float = 0.317
     links: tuple[float, float, float] = (0.45, 0.48, 0.15)
     q_min: tuple[float, float, float] = (-94 * DEG, -137 * DEG, -165 * DEG)
     q_max: tuple[float, float, float] = (94 * DEG, 137 * DEG, 165 * DEG)
-    qd_max: tuple[float, float, float] = (3.0, 6.0, 6 * math.pi)
+    qd_max: tuple[float, float, float] = (QD_SCALE * 1.0, QD_SCALE * 2.0, QD_SCALE * 2 * math.pi)
     holder_up: float = 3 * math.pi / 4  # sum of the joint angles with the holder's opening up
 
     def __post_init__(self):
