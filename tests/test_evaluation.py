@@ -280,3 +280,22 @@ def test_image_conversion():
     assert network_input(img, 40, variable_size=True).shape == (30, 50)
     with pytest.raises(ImageError, match="no image file"):
         read_grey("/nonexistent.png")
+
+
+def test_a_predicted_dmp_is_drawn_over_its_own_duration():
+    """A network trained on 3 s writing and shown a 0.8 s human trajectory still writes its whole
+    movement: the rollout follows the predicted tau, not the test trajectory's length."""
+    from types import SimpleNamespace
+
+    from dmptools.evaluation.evaluate import predicted_paths
+
+    spec = DMP()
+    t = np.linspace(0, 1, 301)[:, None]
+    demo = np.hstack([5 + 30 * t, 5 + 10 * np.sin(3 * t)])
+    p = spec.fit(demo[None])[0]
+    short, slow = p.copy(), p.copy()
+    slow[spec.tau_index] = 100.0  # far slower than any test trajectory: capped at 4x its samples
+    paths = predicted_paths(SimpleNamespace(spec=spec), np.stack([p, short, slow]), [301, 80, 80])
+    assert [len(x) for x in paths] == [301, 301, 320]
+    assert np.array_equal(paths[1], paths[0])  # the whole movement, not its first 80 samples
+    assert np.abs(paths[0] - demo).max() < 1.0

@@ -56,10 +56,14 @@ def check_compatible(run: Run, data: DigitDataset) -> None:
 
 
 def predicted_paths(run: Run, params: np.ndarray, durations: Sequence[int]) -> list[np.ndarray]:
-    """Paths of predicted parameters: DMPs over ``durations`` samples each, AL-DMPs on 200 points."""
+    """Paths of predicted parameters: each DMP over its own predicted duration tau (the movement it
+    writes, whatever the test trajectory's timing; at most 4x the test trajectory's ``durations``
+    samples), AL-DMPs on 200 points."""
     if isinstance(run.spec, DMP):
-        y = run.spec.rollout(params, int(max(durations)))
-        return [y[b, : int(n)] for b, n in enumerate(durations)]
+        own = np.rint(np.asarray(params[:, run.spec.tau_index], np.float64) / run.spec.dt).astype(np.int64) + 1
+        n = np.clip(own, 2, 4 * np.asarray(durations, np.int64))
+        y = run.spec.rollout(params, int(n.max()))
+        return [y[b, : int(k)] for b, k in enumerate(n)]
     y = run.spec.rollout(params, np.linspace(0.0, 1.0, ALDMP_POINTS))
     return list(y)
 
