@@ -40,12 +40,14 @@ def info() -> None:
 
 
 from dmptools.cli import evaluate, gen_data, throw_rl  # noqa: E402
+from dmptools.cli.reproduce import reproduce  # noqa: E402
 from dmptools.cli.train import train  # noqa: E402
 
 app.add_typer(gen_data.app, name="gen-data")
 app.command("train")(train)
 app.add_typer(evaluate.app, name="eval")
 app.add_typer(throw_rl.app, name="throw-rl")
+app.command("reproduce")(reproduce)
 
 
 def main() -> None:

@@ -40,3 +40,37 @@ def count_progress(label: str) -> Iterator:
     with Progress(transient=True) as bar:
         task = bar.add_task(label, total=None)
         yield lambda done, total: bar.update(task, completed=done, total=total)
+
+
+@contextmanager
+def plan_progress() -> Iterator:
+    """Yields ``events(kind, step, **info)`` for ``dmptools.reproduce``: one bar over the whole
+    plan (weighted by the steps' cost estimates), the steps running, elapsed time and ETA; a line
+    per finished or failed step."""
+    with ExitStack() as stack:
+        state: dict = {"running": []}
+
+        def events(kind: str, step, **info) -> None:
+            if kind == "plan":
+                todo = info["todo"]
+                print(f"{info['reused']} finished steps reused, {len(todo)} to run", flush=True)
+                if not todo:
+                    return
+                columns = (TextColumn("steps {task.fields[done]}/{task.fields[n]}"), BarColumn(bar_width=20),
+                           TextColumn("running: {task.fields[running]}"), TimeElapsedColumn(), TextColumn("ETA"),
+                           TimeRemainingColumn())
+                state["bar"] = bar = stack.enter_context(Progress(*columns))
+                state["task"] = bar.add_task("plan", total=sum(s.cost for s in todo), done=0, n=len(todo), running="")
+                return
+            bar, task = state["bar"], state["task"]
+            if kind == "start":
+                state["running"].append(step.name)
+            else:
+                if step.name in state["running"]:
+                    state["running"].remove(step.name)
+                bar.update(task, advance=step.cost, done=bar.tasks[0].fields["done"] + 1)
+                bar.console.print(f"done: {step.name} ({info['seconds']:.0f} s)" if kind == "done"
+                                  else f"failed: {step.name}: {info['error']}")
+            bar.update(task, running=", ".join(state["running"]) or "-")
+
+        yield events

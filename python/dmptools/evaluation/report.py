@@ -63,20 +63,26 @@ def overlay(ev: Evaluation, per_label: int = 4, tile: int = 160) -> np.ndarray:
 
 def evaluate_run(run_dir: str | os.PathLike, data_path: str | os.PathLike, split: str = "test",
                  sizes: Sequence[int] = (), legible: bool = True, threads: int = 0,
-                 progress: Callable[[int], None] | None = None, total: Callable[[int], None] | None = None) -> dict:
-    """Evaluates the run on the dataset's ``split`` and writes ``RUN/eval/<dataset stem>/``.
+                 progress: Callable[[int], None] | None = None, total: Callable[[int], None] | None = None,
+                 out: str | os.PathLike | None = None, classifier_cache: str | os.PathLike | None = None) -> dict:
+    """Evaluates the run on the dataset's ``split`` and writes ``out`` (default
+    ``RUN/eval/<dataset stem>/``).
 
     Returns the summary (also in summary.json). ``sizes``: the same test digits on test
     backgrounds of each size as well. ``total(n)`` announces the number of progress steps.
+    ``classifier_cache``: where the legibility classifier is kept (default: beside ``out``).
     """
     run = load_run(run_dir)
     data_path = Path(data_path)
     data = load_dataset(data_path)
-    with _output_dir(Path(run_dir) / "eval" / data_path.stem) as out:
-        return _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, threads, progress, total)
+    out = Path(out) if out is not None else Path(run_dir) / "eval" / data_path.stem
+    with _output_dir(out) as out:
+        return _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, threads, progress, total,
+                              classifier_cache)
 
 
-def _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, threads, progress, total) -> dict:
+def _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, threads, progress, total,
+                   classifier_cache) -> dict:
     n = len(data.indices(split))
     if total:
         total(n * (1 + len(sizes)) + (n if legible else 0))
@@ -86,7 +92,7 @@ def _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, th
                "normalize": "lengths", "model": run.config["model"], "epoch": run.epoch,
                "errors": summarize(ev.errors, ev.labels)}
     if legible:
-        summary["legibility"] = _legibility(run, data, ev, out, progress)
+        summary["legibility"] = _legibility(run, data, ev, out, progress, classifier_cache)
     by_size = {}
     for size in sizes:
         e = evaluate(run, data, split, size=int(size), threads=threads, progress=progress)
@@ -107,11 +113,11 @@ def _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, th
     return summary
 
 
-def _legibility(run, data, ev: Evaluation, out: Path, progress) -> dict:
+def _legibility(run, data, ev: Evaluation, out: Path, progress, cache=None) -> dict:
     """Shares of predicted and of test paths read as their true digit."""
     frame_images, _ = digit_frame(data, ev.index[:1])
     size = int(frame_images.shape[1])
-    clf = legibility.clean_classifier(size, cache=out.parent / f"legibility-classifier-{size}.pt")
+    clf = legibility.clean_classifier(size, cache=cache or out.parent / f"legibility-classifier-{size}.pt")
     shift = data.digit_offsets[ev.index] if data.digit_images is not None else np.zeros((len(ev.index), 2))
     pred = legibility.read_as(clf, [p - o for p, o in zip(ev.predicted, shift)], size)
     true = legibility.read_as(clf, [t - o for t, o in zip(ev.targets, shift)], size)

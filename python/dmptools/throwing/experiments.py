@@ -99,23 +99,25 @@ GPR_NAMES = {"dmp": "GPR in DMP parameter space", "ae-tanh": "GPR in AE-based la
 
 
 def gpr_table_experiment(latent_dir: str | os.PathLike, out: str | os.PathLike, seed: int = 0,
-                         progress: Callable[[str], None] | None = None) -> dict:
+                         progress: Callable[[str], None] | None = None, n_train: int = 10, n_test: int = 7) -> dict:
     """Table 3.2 and Fig. 3.13: GPR trained on the 10 x 10 grid, tested on the 7 x 7 grid in
-    between, in the DMP space and in the AE and PCA spaces of ``latent_dir``; gpr.md, gpr.json,
-    gpr.csv and gpr.png in ``out``."""
+    between (``n_train``, ``n_test`` per side), in the DMP space and in the AE and PCA spaces of
+    ``latent_dir``; gpr.md, gpr.json, gpr.csv and gpr.png in ``out``."""
     from dmptools.throwing.gpr import gpr_experiment
     from dmptools.throwing.latent import load_latent_spaces
 
     out = writable_dir(out)
     spaces = load_latent_spaces(latent_dir)
-    res = gpr_experiment({"ae-tanh": spaces["ae-tanh"], "pca": spaces["pca"]}, seed=seed, progress=progress)
+    res = gpr_experiment({"ae-tanh": spaces["ae-tanh"], "pca": spaces["pca"]}, seed=seed, progress=progress,
+                         n_train=n_train, n_test=n_test)
     table = {k: {"mean_m": float(v["errors"].mean()), "std_m": float(v["errors"].std(ddof=1)),
                  "n_test": int(len(v["errors"])), "n_train": v["n_train"], "kernel": v["kernel"],
                  "published": PUBLISHED_TABLE_3_2[k]} for k, v in res.items()}
     _write(out / "gpr.json", (json.dumps({"latent": str(Path(latent_dir).resolve()), "seed": seed,
                                            "table_3_2": table}, indent=2) + "\n").encode())
     lines = ["# GPR throwing errors (Table 3.2)", "",
-             "Distance between the target and the closest point of the simulated ball flight, m; 7 x 7 test targets.",
+             "Distance between the target and the closest point of the simulated ball flight, m; "
+             f"{n_test} x {n_test} test targets.",
              "", "| space | throwing error, m | dissertation |", "|---|---|---|"]
     lines += [f"| {GPR_NAMES[k]} | {v['mean_m']:.3f} ± {v['std_m']:.3f} | {v['published'][0]:.3f} ± "
               f"{v['published'][1]:.3f} |" for k, v in table.items()]

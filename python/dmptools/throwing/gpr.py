@@ -70,12 +70,13 @@ def fit_gpr(queries: np.ndarray, theta: np.ndarray, seed: int = 0, restarts: int
     return GPRMap(gp, mean, scale)
 
 
-def gpr_experiment(spaces: dict, arm: Arm | None = None, seed: int = 0, progress=None) -> dict:
+def gpr_experiment(spaces: dict, arm: Arm | None = None, seed: int = 0, progress=None,
+                   n_train: int = 10, n_test: int = 7) -> dict:
     """Throwing errors (m) on the test grid for GPR in the DMP space and in each latent space of
     ``spaces`` ({name: LatentSpace}). Returns {space: {"errors": (49,), "test": (49, 2), ...}}."""
     arm = arm or Arm()
     spec = throw_spec()
-    train_targets, test_targets = grids()
+    train_targets, test_targets = grids(n_train, n_test)
     throws = generate_throws(arm, train_targets)
     if len(throws.targets) < 10:
         raise ValueError(f"only {len(throws.targets)} of the training targets can be thrown at")

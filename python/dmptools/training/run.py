@@ -34,9 +34,10 @@ class Run:
         return TrainConfig.from_dict(self.config["options"])
 
     @torch.no_grad()
-    def predict(self, images, batch_size: int = 256) -> np.ndarray:
+    def predict(self, images, batch_size: int | None = None) -> np.ndarray:
         """Real parameters (B, P) float64 for images (B, H, W) in the dataset's convention
-        (float, white digit on dark paper, the training size unless the network takes any size)."""
+        (float, white digit on dark paper, the training size unless the network takes any size).
+        ``batch_size`` None: 256 images of 40 x 40 px, fewer of larger ones (8 of 680 x 680)."""
         x = torch.as_tensor(np.asarray(images), dtype=torch.float32)
         if x.ndim == 2:
             x = x[None]
@@ -45,6 +46,8 @@ class Run:
         if not torch.isfinite(x).all():
             raise ValueError("images hold NaN or inf")
         device = next(self.model.parameters()).device
+        if batch_size is None:
+            batch_size = max(1, min(256, 4_000_000 // (x.shape[1] * x.shape[2])))
         out = [self.model(chunk.to(device)).double().cpu() for chunk in x.split(batch_size)]
         return torch.cat(out).numpy()
 

@@ -1,0 +1,38 @@
+"""``dmptools reproduce``: the dissertation's experiments in one command (arguments only; the work
+is in dmptools.reproduce)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import typer
+
+
+def reproduce(
+    out: Path = typer.Option(..., "--out", help="Folder for report.md, its figures and every step's files; "
+                                                "re-running with it reuses the finished steps."),
+    scale: str = typer.Option("demo", "--scale", help="demo (minutes on 2 CPU cores), reduced (about two hours) "
+                                                      "or full (the dissertation's counts: a GPU or a cluster)."),
+    only: list[str] = typer.Option([], "--only", help="Run only this experiment (repeatable): table-2.2, "
+                                                      "amnist-transfer, table-3.1, table-3.2, fig-3.10, fig-3.14."),
+    jobs: int = typer.Option(2, "--jobs", min=1, help="Steps run side by side, each in its own process."),
+    threads: int = typer.Option(1, "--threads", min=1, help="Torch threads per job (one beats two per job here)."),
+    force: bool = typer.Option(False, "--force", help="Redo every step, finished or not."),
+    amnist: Path = typer.Option(None, "--amnist", help="The a-MNIST folder (default ../shared/data/amnist when "
+                                                       "present); without it the real-handwriting experiment is skipped."),
+) -> None:
+    """Run the dissertation's experiments and write OUT/report.md beside the published numbers."""
+    from dmptools.cli.progress import plan_progress
+    from dmptools.reproduce import ReproduceError
+    from dmptools.reproduce import reproduce as run
+
+    t0 = time.perf_counter()
+    try:
+        with plan_progress() as events:
+            report = run(out, scale, only, jobs=jobs, threads=threads, force=force,
+                         amnist=amnist if amnist is not None else "auto", events=events)
+    except (ReproduceError, OSError) as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(1) from e
+    typer.echo(f"report: {report} ({(time.perf_counter() - t0) / 60:.1f} min)")

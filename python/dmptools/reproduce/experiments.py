@@ -1,0 +1,514 @@
+"""The dissertation's experiments, defined in one place: for each, the steps it needs at a scale
+(datasets, runs, evaluations), the dissertation's numbers, and its section of the report.
+
+Steps of the same name are shared between experiments (one s-MNIST dataset, one throwing
+dataset), so their definitions must agree; ``runner.order`` checks that they do.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from dmptools.evaluation.stats import format_p
+from dmptools.reproduce.runner import Step
+from dmptools.training.config import TrainConfig
+
+# Per scale: digits per class (s-MNIST, the noisy test sets, s-MNIST(0,6,8,9), the background sets),
+# training epochs (physical losses pretrained with the parameter loss first, 2.5.2), the sizes of
+# Tables 2.4 / 2.5, the throwing grid, autoencoder epochs, GPR grids, (RL sessions, rollouts) and
+# (augmentation repetitions, additions).
+SIZES = (60, 80, 120, 200, 360, 680)  # Tables 2.4 / 2.5
+_CH3 = {"per_metre": 48, "ae_epochs": 500, "gpr": (10, 7), "rl": (15, 100), "augment": (20, 50)}
+SCALES: dict[str, dict] = {
+    "test": {"per_digit": 12, "epochs": 2, "pretrain": 1, "patience": 60, "nets": ("cimednet",), "legible": False,
+             "noise_per_digit": 3, "per_digit_0689": 10, "bg_per_digit": 6, "bg_per_digit_0689": 10, "bg_epochs": 2,
+             "cimednet_sizes": (60,), "eval_sizes": (60, 120),
+             "per_metre": 4, "ae_epochs": 5, "gpr": (4, 3), "rl": (1, 3), "augment": (1, 3)},
+    "demo": {"per_digit": 500, "epochs": 100, "pretrain": 50, "patience": 60, "nets": ("cimednet",), "legible": True,
+             **_CH3},
+    "reduced": {"per_digit": 1000, "epochs": 100, "pretrain": 50, "patience": 60, "nets": ("imednet", "cimednet"),
+                "legible": True, "noise_per_digit": 300, "per_digit_0689": 1000, "bg_per_digit": 500,
+                "bg_per_digit_0689": 1000, "bg_epochs": 40, "cimednet_sizes": (60, 80), "eval_sizes": SIZES, **_CH3},
+    "full": {"per_digit": 2000, "epochs": 1000, "pretrain": 100, "patience": 60, "nets": ("imednet", "cimednet"),
+             "legible": True, "noise_per_digit": 300, "per_digit_0689": 5000, "bg_per_digit": 2000,
+             "bg_per_digit_0689": 5000, "bg_epochs": 1000, "cimednet_sizes": (60, 80, 120), "eval_sizes": SIZES,
+             **_CH3},
+}
+PUBLIC_SCALES = ("demo", "reduced", "full")  # "test" is for the test suite only
+
+NET_TITLES = {"imednet": "IMEDNet", "cimednet": "CIMEDNet"}
+TABLE_2_2 = {  # s-MNIST column: (parameter loss), (trajectory loss), t(5998)
+    "imednet": ((0.215, 0.084), (0.134, 0.045), 46.83),
+    "cimednet": ((0.194, 0.076), (0.131, 0.063), 35.37),
+}
+
+
+@dataclass(frozen=True)
+class Section:
+    """An experiment's part of the report: Markdown, and whether the dissertation's ordering held
+    (None where it states none to check)."""
+
+    markdown: str
+    held: bool | None
+    claim: str
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    title: str
+    scales: tuple[str, ...]
+    steps: Callable[[dict, dict], list[Step]]          # (scale settings, context) -> steps
+    report: Callable[[dict, dict, dict], Section]      # (results, scale settings, context) -> section
+    needs: str | None = None                           # a context entry without which it is skipped
+
+
+def _pm(m: float, s: float, digits: int = 3) -> str:
+    return f"{m:.{digits}f} ± {s:.{digits}f}"
+
+
+def _share(legibility: dict | None) -> str:
+    """The share of predicted paths read as their digit, or n/a where legibility was not measured."""
+    return f"{100 * legibility['predicted']:.1f} %" if legibility else "n/a"
+
+
+# ---------------------------------------------------------------- chapter 2: networks that write
+
+
+def _digits(name: str, variant: str, **settings) -> Step:
+    n = settings.get("n_per_digit", 2000) * len(settings.get("digits", range(10)))
+    size = settings.get("background") or 40
+    return Step(name, "digits", {"variant": variant, "settings": settings}, cost=n / 10000 * (size / 40) ** 2)
+
+
+def _smnist(sc: dict) -> Step:
+    return _digits("smnist", "s-mnist", n_per_digit=sc["per_digit"])
+
+
+COST = {"imednet": 1.4, "cimednet-fc": 0.75, "cimednet": 1.0, "cimednet-plus": 0.75, "vimednet": 1.25}
+
+
+def _train(name: str, data: str, sc: dict, model: str, loss: str, head: str = "dmp", samples: int | None = None,
+           image: int = 40, epochs: str = "epochs", **options) -> Step:
+    """A training run of ``model`` on the dataset of step ``data``; physical losses are pretrained
+    with the parameter loss for the scale's ``pretrain`` epochs (2.5.2)."""
+    n_epochs = sc[epochs]
+    pretrain = min(sc["pretrain"], n_epochs - 1) if loss in ("trajectory", "path") else 0
+    cfg = TrainConfig(data=f"@{data}/data.npz", model=model, head=head, loss=loss, epochs=n_epochs,
+                      pretrain_epochs=pretrain, patience=sc["patience"], threads=1, **options).to_dict()
+    n = samples if samples is not None else 7 * sc["per_digit"]
+    return Step(name, "train", cfg, cost=COST[model] * n * n_epochs / 2e5 * (image / 40) ** 2)
+
+
+def _classifier() -> Step:
+    return Step("legibility-classifier", "classifier", {"image_size": 40}, cost=1.0)
+
+
+def _evaluate(name: str, run: str, data: str, sc: dict, legible: bool | None = None, sizes=()) -> Step:
+    legible = sc["legible"] if legible is None else legible
+    cfg = {"run": f"@{run}/run", "data": data, "split": "test", "legible": legible, "sizes": list(sizes)}
+    if legible:
+        cfg["classifier"] = "@legibility-classifier/classifier.pt"
+    return Step(name, "evaluate", cfg, cost=0.5 + 0.1 * len(sizes))
+
+
+def table_2_2_steps(sc: dict, ctx: dict) -> list[Step]:
+    steps = [_smnist(sc), *([_classifier()] if sc["legible"] else [])]
+    for net in sc["nets"]:
+        for loss in ("parameter", "trajectory"):
+            steps += [_train(f"train-{net}-{loss}", "smnist", sc, net, loss),
+                      _evaluate(f"eval-{net}-{loss}", f"train-{net}-{loss}", "@smnist/data.npz", sc)]
+        steps.append(Step(f"compare-{net}", "compare", {
+            "runs": [f"@train-{net}-parameter/run", f"@train-{net}-trajectory/run"], "data": "@smnist/data.npz",
+            "names": ["parameter loss (2.35)", "trajectory loss (2.36)"]}, cost=0.5))
+    return steps
+
+
+def table_2_2_report(res: dict, sc: dict, ctx: dict) -> Section:
+    lines = ["| network | loss | DTW error, px (dmptools) | dissertation | legible (predicted) |", "|---|---|---|---|---|"]
+    held = True
+    tests = []
+    for net in sc["nets"]:
+        pub = TABLE_2_2[net]
+        for i, loss in enumerate(("parameter", "trajectory")):
+            e = res[f"eval-{net}-{loss}"]
+            o = e["errors"]["overall"]
+            lines.append(f"| {NET_TITLES[net]} | {loss} loss ({'2.35' if i == 0 else '2.36'}) | {_pm(o['mean'], o['std'])} "
+                         f"| {_pm(*pub[i])} | {_share(e.get('legibility'))} |")
+        t = res[f"compare-{net}"]["test"]
+        lines.append(f"| {NET_TITLES[net]} | t-test | t({t['df']}) = {t['t']:.2f}, {format_p(t['p'])} | "
+                     f"t(5998) = {pub[2]:.2f}, p < 0.001 | |")
+        errs = res[f"compare-{net}"]["errors"]
+        a, b = (v["mean"] for v in errs.values())
+        held &= bool(b < a and t["p"] < 1e-3)
+        tests.append(net)
+    fig = f"steps/eval-{sc['nets'][-1]}-trajectory/overlay.png"
+    md = "\n".join([*lines, "", f"Test trajectories blue, {NET_TITLES[sc['nets'][-1]]} with the trajectory loss red:",
+                    "", f"![overlay]({fig})"])
+    return Section(md, held, "the trajectory loss (2.36) beats the parameter loss (2.35), p < 0.001")
+
+
+def amnist_steps(sc: dict, ctx: dict) -> list[Step]:
+    net = sc["nets"][-1]
+    return [*table_2_2_steps(sc, ctx),
+            Step("amnist", "amnist", {"source": str(ctx["amnist"]), "image_size": 40, "copies": 1}, cost=1.0),
+            _evaluate("eval-amnist", f"train-{net}-trajectory", "@amnist/data.npz", sc)]
+
+
+def amnist_report(res: dict, sc: dict, ctx: dict) -> Section:
+    e = res["eval-amnist"]
+    net = NET_TITLES[sc["nets"][-1]]
+    lines = [f"{net} trained with the trajectory loss on synthetic s-MNIST only, evaluated on the held-out real "
+             "a-MNIST digits (0, 1, 2, 4, 6, 7, 8, 9: never used for training or tuning) against the person's "
+             "own pen trajectory.", "", "| digit | n | DTW error, px | legible (predicted) |", "|---|---|---|---|"]
+    leg = e.get("legibility")
+    for k, v in e["errors"]["by_label"].items():
+        lines.append(f"| {k} | {v['n']} | {_pm(v['mean'], v['std'])} | {_share(leg and leg['by_label'].get(k))} |")
+    o = e["errors"]["overall"]
+    lines.append(f"| all | {o['n']} | {_pm(o['mean'], o['std'])} | {_share(leg)} |")
+    lines += ["", "Real images with the person's trajectory (blue) and the predicted one (red):", "",
+              "![a-MNIST overlay](steps/eval-amnist/overlay.png)"]
+    return Section("\n".join(lines), None, "not in the dissertation")
+
+
+# Table 2.1: networks trained on noiseless s-MNIST with the parameter loss (2.35), tested on five
+# datasets (2.5.4); "end-to-end" starts from random weights, "frozen" from a digit classifier's
+# convolutions kept fixed.
+NETS_2_1 = {  # key: (title, model, options)
+    "imednet": ("IMEDNet (End-to-End)", "imednet", {}),
+    "cimednet-fc-frozen": ("CIMEDNet - fully conv. enc. (Frozen Conv.)", "cimednet-fc",
+                           {"conv_init": "classifier", "freeze_conv": True}),
+    "cimednet-fc": ("CIMEDNet - fully conv. enc. (End-to-End)", "cimednet-fc", {}),
+    "cimednet-frozen": ("CIMEDNet (Frozen Conv.)", "cimednet", {"conv_init": "classifier", "freeze_conv": True}),
+    "cimednet": ("CIMEDNet (End-to-End)", "cimednet", {}),
+}
+NOISE_2_1 = {"s-mnist": "s-MNIST", "awgn-19.0": "AWGN 19.0-SNR", "awgn-9.5": "AWGN 9.5-SNR", "mb": "MB",
+             "rc-awgn": "RC-AWGN"}
+TABLE_2_1 = {
+    "imednet": ((0.215, 0.083), (0.559, 0.198), (1.660, 0.597), (0.354, 0.146), (2.323, 0.765)),
+    "cimednet-fc-frozen": ((0.354, 0.201), (0.605, 0.332), (1.789, 0.921), (0.465, 0.281), (2.320, 0.947)),
+    "cimednet-fc": ((0.554, 0.420), (0.861, 0.532), (2.046, 0.937), (0.668, 0.488), (2.956, 1.072)),
+    "cimednet-frozen": ((0.262, 0.103), (0.541, 0.200), (1.476, 0.546), (0.473, 0.245), (2.185, 0.756)),
+    "cimednet": ((0.194, 0.076), (0.358, 0.139), (1.017, 0.447), (0.357, 0.124), (1.935, 0.657)),
+}
+
+
+def _run_2_1(key: str) -> str:
+    """Runs shared with Table 2.2 where they are the same run."""
+    return f"train-{key}-parameter" if key in ("imednet", "cimednet") else f"train21-{key}"
+
+
+def table_2_1_steps(sc: dict, ctx: dict) -> list[Step]:
+    steps = [_smnist(sc)]
+    for v in NOISE_2_1:
+        steps.append(_digits(f"noise-{v}", v, n_per_digit=sc["noise_per_digit"], split_fractions=[0.0, 0.0, 1.0],
+                             seed=1))
+    for key, (_, model, options) in NETS_2_1.items():
+        steps.append(_train(_run_2_1(key), "smnist", sc, model, "parameter", **options))
+        steps += [_evaluate(f"eval21-{key}-{v}", _run_2_1(key), f"@noise-{v}/data.npz", sc, legible=False)
+                  for v in NOISE_2_1]
+    return steps
+
+
+def _cells(res: dict, keys: list[str]) -> list[str]:
+    return [_pm(res[k]["errors"]["overall"]["mean"], res[k]["errors"]["overall"]["std"]) for k in keys]
+
+
+def table_2_1_report(res: dict, sc: dict, ctx: dict) -> Section:
+    head = "| network | " + " | ".join(NOISE_2_1.values()) + " |"
+    sep = "|---|" + "---|" * len(NOISE_2_1)
+    ours, pub = [head, sep], [head, sep]
+    means = {}
+    for key, (title, _, _) in NETS_2_1.items():
+        ours.append(f"| {title} | " + " | ".join(_cells(res, [f"eval21-{key}-{v}" for v in NOISE_2_1])) + " |")
+        pub.append(f"| {title} | " + " | ".join(_pm(*c) for c in TABLE_2_1[key]) + " |")
+        means[key] = [res[f"eval21-{key}-{v}"]["errors"]["overall"]["mean"] for v in NOISE_2_1]
+    best = {v: min(means, key=lambda k: means[k][i]) for i, v in enumerate(NOISE_2_1)}
+    held = all(best[v] == "cimednet" for v in ("s-mnist", "awgn-19.0", "awgn-9.5", "rc-awgn"))
+    md = "\n".join(["Trained on noiseless s-MNIST with the parameter loss (2.35), tested on "
+                    f"{sc['noise_per_digit'] * 10} digits of each dataset; DTW error, px.", "", "dmptools:", "", *ours,
+                    "", "Dissertation:", "", *pub, "", "Best per dataset here: " +
+                    ", ".join(f"{NOISE_2_1[v]}: {NETS_2_1[k][0]}" for v, k in best.items()) + "."])
+    return Section(md, held, "CIMEDNet (End-to-End) is the best on s-MNIST, AWGN 19.0, AWGN 9.5 and RC-AWGN")
+
+
+# Table 2.3: DMP and normalized AL-DMP losses on s-MNIST(0,6,8,9) and on its time-scaled VTS variant.
+LOSSES_2_3 = [("dmp", "parameter", "DMP parameters loss function (2.35)"),
+              ("dmp", "trajectory", "DMP trajectory loss function (2.36)"),
+              ("aldmp", "parameter", "Normalized AL-DMP parameters loss function (2.59)"),
+              ("aldmp", "path", "Normalized AL-DMP path loss function (2.60)")]
+TABLE_2_3 = {  # (s-MNIST(0,6,8,9), VTS or None) per loss, in LOSSES_2_3 order
+    "imednet": [((0.116, 0.028), None), ((0.088, 0.016), (2.279, 0.486)), ((0.264, 0.074), None),
+                ((0.059, 0.014), (0.059, 0.014))],
+    "cimednet": [((0.116, 0.029), None), ((0.091, 0.020), (2.220, 0.516)), ((0.182, 0.087), None),
+                 ((0.066, 0.017), (0.066, 0.017))],
+}
+DIGITS_0689 = [0, 6, 8, 9]
+
+
+def _name_2_3(net: str, head: str, loss: str, vts: bool) -> str:
+    return f"train23-{net}-{head}-{loss}" + ("-vts" if vts else "")
+
+
+def table_2_3_steps(sc: dict, ctx: dict) -> list[Step]:
+    n = sc["per_digit_0689"]
+    steps = [_digits("s0689", "s-mnist", digits=DIGITS_0689, n_per_digit=n),
+             _digits("s0689-vts", "vts", digits=DIGITS_0689, n_per_digit=n)]
+    for net in sc["nets"]:
+        for head, loss, _ in LOSSES_2_3:
+            for vts in (False, True):
+                if vts and loss == "parameter":
+                    continue  # "/" in the dissertation: the parameters of time-scaled demos are not compared
+                name, data = _name_2_3(net, head, loss, vts), "s0689-vts" if vts else "s0689"
+                steps += [_train(name, data, sc, net, loss, head=head, samples=int(0.7 * 4 * n)),
+                          _evaluate(f"eval-{name[6:]}", name, f"@{data}/data.npz", sc, legible=False)]
+        steps.append(Step(f"compare23-{net}", "compare", {
+            "runs": [f"@{_name_2_3(net, h, l, False)}/run" for h, l, _ in LOSSES_2_3], "data": "@s0689/data.npz",
+            "names": [t for _, _, t in LOSSES_2_3]}, cost=1.0))
+    return steps
+
+
+def table_2_3_report(res: dict, sc: dict, ctx: dict) -> Section:
+    lines = ["| network | loss | s-MNIST(0,6,8,9), px | VTS, px | dissertation | dissertation, VTS |",
+             "|---|---|---|---|---|---|"]
+    held = True
+    tests = []
+    for net in sc["nets"]:
+        m = {}
+        for i, (head, loss, title) in enumerate(LOSSES_2_3):
+            cells = []
+            for vts in (False, True):
+                key = f"eval-{_name_2_3(net, head, loss, vts)[6:]}"
+                if key in res:
+                    o = res[key]["errors"]["overall"]
+                    m[(loss, vts)] = o["mean"]
+                    cells.append(_pm(o["mean"], o["std"]))
+                else:
+                    cells.append("/")
+            pub = [_pm(*p) if p else "/" for p in TABLE_2_3[net][i]]
+            lines.append(f"| {NET_TITLES[net]} | {title} | {cells[0]} | {cells[1]} | {pub[0]} | {pub[1]} |")
+        held &= m[("path", False)] < min(v for (lo, vts), v in m.items() if not vts and lo != "path")
+        held &= m[("path", True)] < m[("trajectory", True)]
+        t = res[f"compare23-{net}"]["test"]
+        tests.append(f"{NET_TITLES[net]}: F({t['df_between']}, {t['df_within']}) = {t['F']:.2f}, {format_p(t['p'])}")
+    md = "\n".join([*lines, "", "One-way ANOVA over the four losses on s-MNIST(0,6,8,9) (Tukey's HSD per pair in "
+                    "the compare23 steps' compare.md): " + "; ".join(tests) + "."])
+    return Section(md, bool(held), "the AL-DMP path loss (2.60) is the best, and it alone survives time scaling (VTS)")
+
+
+# Tables 2.4 and 2.5: digits on 80 x 80 backgrounds, CIMEDNet+ and VIMEDNet trained at 80 x 80 and
+# tested at every size; CIMEDNet trained and tested at each size of its own.
+BLOCKS = {  # key: (title, digits, variant, head, loss, published {size: (CIMEDNet+, VIMEDNet, CIMEDNet)})
+    "t24": ("DMP trajectory loss (2.36), s-MNIST with background", None, "s-mnist", "dmp", "trajectory", {
+        60: ((2.530, 1.414), (0.319, 0.109), (0.494, 0.189)), 80: ((2.528, 1.410), (0.287, 0.092), (4.004, 1.996)),
+        120: ((2.529, 1.408), (0.277, 0.079), (4.930, 1.119)), 200: ((2.540, 1.414), (0.277, 0.087), None),
+        360: ((2.533, 1.412), (0.280, 0.112), None), 680: ((2.535, 1.409), (0.281, 0.108), None)}),
+    "t25-al": ("Normalized AL-DMP path loss (2.60), s-MNIST(0,6,8,9)-VTS with background", DIGITS_0689, "vts",
+               "aldmp", "path", {
+        60: ((0.223, 0.086), (0.146, 0.049), (0.247, 0.093)), 80: ((0.222, 0.086), (0.138, 0.043), (0.419, 0.164)),
+        120: ((0.223, 0.087), (0.135, 0.041), (2.919, 2.239)), 200: ((0.225, 0.100), (0.136, 0.043), None),
+        360: ((0.223, 0.084), (0.138, 0.050), None), 680: ((0.225, 0.088), (0.139, 0.049), None)}),
+    "t25-dmp": ("DMP trajectory loss (2.36), s-MNIST(0,6,8,9) with background", DIGITS_0689, "s-mnist", "dmp",
+                "trajectory", {
+        60: ((1.561, 0.720), (0.149, 0.077), (0.477, 0.198)), 80: ((1.559, 0.718), (0.136, 0.074), (0.709, 0.261)),
+        120: ((1.556, 0.720), (0.134, 0.061), (5.640, 1.042)), 200: ((1.568, 0.736), (0.139, 0.089), None),
+        360: ((1.556, 0.717), (0.166, 0.162), None), 680: ((1.553, 0.714), (0.199, 0.215), None)}),
+    "t25-vts": ("DMP trajectory loss (2.36), s-MNIST(0,6,8,9)-VTS with background", DIGITS_0689, "vts", "dmp",
+                "trajectory", {
+        60: ((3.086, 1.005), (2.398, 0.554), (2.223, 0.472)), 80: ((3.140, 1.027), (2.347, 0.496), (4.613, 1.761)),
+        120: ((3.189, 1.046), (2.326, 0.483), (5.271, 1.018)), 200: ((3.260, 1.067), (2.325, 0.481), None),
+        360: ((3.233, 1.041), (2.324, 0.475), None), 680: ((3.159, 1.044), (2.317, 0.474), None)}),
+}
+
+
+def _bg_data(digits, variant: str, size: int, sc: dict) -> Step:
+    tag = ("all" if digits is None else "0689") + ("-vts" if variant == "vts" else "")
+    n = sc["bg_per_digit"] if digits is None else sc["bg_per_digit_0689"]
+    settings = {"n_per_digit": n, "background": size, **({"digits": digits} if digits else {})}
+    return _digits(f"bg{size}-{tag}", variant, **settings)
+
+
+def _block_steps(key: str, sc: dict) -> list[Step]:
+    _, digits, variant, head, loss, _ = BLOCKS[key]
+    n_train = int(0.7 * (sc["bg_per_digit"] * 10 if digits is None else sc["bg_per_digit_0689"] * 4))
+    steps = []
+    for model in ("cimednet-plus", "vimednet"):
+        data = _bg_data(digits, variant, 80, sc)
+        run = f"train-{key}-{model}"
+        steps += [data, _train(run, data.name, sc, model, loss, head=head, samples=n_train, image=80, epochs="bg_epochs"),
+                  _evaluate(f"eval-{key}-{model}", run, f"@{data.name}/data.npz", sc, legible=False,
+                            sizes=sc["eval_sizes"])]
+    for size in sc["cimednet_sizes"]:
+        data = _bg_data(digits, variant, size, sc)
+        run = f"train-{key}-cimednet-{size}"
+        steps += [data, _train(run, data.name, sc, "cimednet", loss, head=head, samples=n_train, image=size,
+                               epochs="bg_epochs"),
+                  _evaluate(f"eval-{key}-cimednet-{size}", run, f"@{data.name}/data.npz", sc, legible=False)]
+    return steps
+
+
+def _block_report(key: str, res: dict, sc: dict) -> tuple[list[str], bool]:
+    title, _, _, _, _, pub = BLOCKS[key]
+    lines = [f"**{title}**", "", "| size | CIMEDNet+ | VIMEDNet | CIMEDNet | dissertation: CIMEDNet+ | VIMEDNet | CIMEDNet |",
+             "|---|---|---|---|---|---|---|"]
+    held = True
+    for size in sc["eval_sizes"]:
+        cells = []
+        for model in ("cimednet-plus", "vimednet"):
+            s = res[f"eval-{key}-{model}"]["sizes"][str(size)]
+            cells.append((s["mean"], s["std"]))
+        c = res.get(f"eval-{key}-cimednet-{size}")
+        cells.append((c["errors"]["overall"]["mean"], c["errors"]["overall"]["std"]) if c else None)
+        held &= cells[1][0] < cells[0][0] and (cells[2] is None or cells[1][0] < cells[2][0])
+        p = pub[size]
+        lines.append(f"| {size} x {size} | " + " | ".join(_pm(*x) if x else "/" for x in cells) + " | "
+                     + " | ".join(_pm(*x) if x else "/" for x in p) + " |")
+    return lines, bool(held)
+
+
+def table_2_4_steps(sc: dict, ctx: dict) -> list[Step]:
+    return _block_steps("t24", sc)
+
+
+def table_2_4_report(res: dict, sc: dict, ctx: dict) -> Section:
+    lines, held = _block_report("t24", res, sc)
+    md = "\n".join(["CIMEDNet+ and VIMEDNet trained on 40 x 40 digits pasted onto 80 x 80 backgrounds and tested "
+                    "on test backgrounds of every size; CIMEDNet trained and tested at each size. DTW error, px.", "",
+                    *lines, "", "![VIMEDNet at every size](steps/eval-t24-vimednet/sizes.png)"])
+    return Section(md, held, "VIMEDNet is the best at every size")
+
+
+def table_2_5_steps(sc: dict, ctx: dict) -> list[Step]:
+    return [s for key in ("t25-al", "t25-dmp", "t25-vts") for s in _block_steps(key, sc)]
+
+
+def table_2_5_report(res: dict, sc: dict, ctx: dict) -> Section:
+    out, held = [], True
+    for key in ("t25-al", "t25-dmp", "t25-vts"):
+        lines, h = _block_report(key, res, sc)
+        out += [*lines, ""]
+        held &= h
+    al = res["eval-t25-al-vimednet"]["sizes"]
+    vts = res["eval-t25-vts-vimednet"]["sizes"]
+    held &= all(al[str(s)]["mean"] < vts[str(s)]["mean"] for s in sc["eval_sizes"])
+    md = "\n".join([*out, "![VIMEDNet, AL-DMP path loss, every size](steps/eval-t25-al-vimednet/sizes.png)"])
+    return Section(md, bool(held), "VIMEDNet is the best at every size, and with time scaling (VTS) the AL-DMP "
+                   "path loss beats the DMP trajectory loss")
+
+
+# ---------------------------------------------------------------- chapter 3: throwing
+
+
+def _throwing(sc: dict) -> list[Step]:
+    return [Step("throwing", "throwing-data", {"per_metre": sc["per_metre"], "seed": 0}, cost=sc["per_metre"] / 8),
+            Step("throwing-latent", "throwing-latent", {"data": "@throwing/data.npz", "epochs": sc["ae_epochs"],
+                                                        "seed": 0}, cost=1.0)]
+
+
+def table_3_1_steps(sc: dict, ctx: dict) -> list[Step]:
+    return _throwing(sc)
+
+
+def table_3_1_report(res: dict, sc: dict, ctx: dict) -> Section:
+    from dmptools.throwing.experiments import NAMES
+
+    t = res["throwing-latent"]["table_3_1"]
+    lines = [f"{res['throwing']['throws']} executable throws of {res['throwing']['targets']} targets; "
+             f"{t['ae-tanh']['n_test']} test throws.", "",
+             "| latent space (3 dimensions) | joint error, rad (dmptools) | dissertation |", "|---|---|---|"]
+    lines += [f"| {NAMES[k]} | {_pm(v['mean_rad'], v['std_rad'], 4)} | {_pm(*v['published'], 4)} |" for k, v in t.items()]
+    lines += ["", "![latent space](steps/throwing-latent/latent.png)"]
+    m = {k: v["mean_rad"] for k, v in t.items()}
+    return Section("\n".join(lines), m["ae-tanh"] < m["ae-linear"] < m["pca"], "AE < linear AE < PCA")
+
+
+def table_3_2_steps(sc: dict, ctx: dict) -> list[Step]:
+    n_train, n_test = sc["gpr"]
+    return [*_throwing(sc), Step("throwing-gpr", "throwing-gpr", {"latent": "@throwing-latent", "n_train": n_train,
+                                                                  "n_test": n_test, "seed": 0}, cost=2.0)]
+
+
+def table_3_2_report(res: dict, sc: dict, ctx: dict) -> Section:
+    from dmptools.throwing.experiments import GPR_NAMES
+
+    t = res["throwing-gpr"]["table_3_2"]
+    n = sc["gpr"]
+    lines = [f"GPR trained on {n[0]} x {n[0]} targets, tested on the {n[1]} x {n[1]} in between, every prediction "
+             "thrown in MuJoCo.", "", "| space | throwing error, m (dmptools) | dissertation |", "|---|---|---|"]
+    lines += [f"| {GPR_NAMES[k]} | {_pm(v['mean_m'], v['std_m'])} | {_pm(*v['published'])} |" for k, v in t.items()]
+    lines += ["", "![GPR errors](steps/throwing-gpr/gpr.png)"]
+    m = {k: v["mean_m"] for k, v in t.items()}
+    return Section("\n".join(lines), m["ae-tanh"] < m["pca"] < m["dmp"], "AE < PCA < DMP")
+
+
+def fig_3_10_steps(sc: dict, ctx: dict) -> list[Step]:
+    runs, rollouts = sc["rl"]
+    return [*_throwing(sc), Step("throwing-rl", "throwing-rl", {"data": "@throwing/data.npz", "latent": "@throwing-latent",
+                                                                "runs": runs, "max_rollouts": rollouts}, cost=4.0 * runs)]
+
+
+def fig_3_10_report(res: dict, sc: dict, ctx: dict) -> Section:
+    from dmptools.throwing.experiments import RL_NAMES
+
+    s = res["throwing-rl"]["summary"]
+    lines = [f"3 targets x {sc['rl'][0]} sessions per space, at most {sc['rl'][1]} rollouts each.", "",
+             "| space | rollouts to the first hit | sessions that hit |", "|---|---|---|"]
+    lines += [f"| {RL_NAMES[k]} | {_pm(v['rollouts_to_first_hit_mean'], v['std'], 1)} | {100 * v['hit_share']:.0f} % |"
+              for k, v in s.items()]
+    lines += ["", "![RL](steps/throwing-rl/rl.png)"]
+    m = {k: v["rollouts_to_first_hit_mean"] for k, v in s.items()}
+    return Section("\n".join(lines), m["ae-tanh"] < m["pca"] < m["dmp"], "AE < PCA < DMP (fewest rollouts)")
+
+
+def fig_3_14_steps(sc: dict, ctx: dict) -> list[Step]:
+    reps, additions = sc["augment"]
+    return [*_throwing(sc), Step("throwing-augment", "throwing-augment", {
+        "data": "@throwing/data.npz", "latent": "@throwing-latent", "repetitions": reps, "additions": additions},
+        cost=reps * additions / 10)]
+
+
+def fig_3_14_report(res: dict, sc: dict, ctx: dict) -> Section:
+    from dmptools.throwing.experiments import RL_NAMES
+
+    s = res["throwing-augment"]["summary"]
+    tail = next(iter(s.values()))["last_n"]
+    lines = [f"{sc['augment'][0]} repetitions per space, 4 initial throws, {sc['augment'][1]} added targets.", "",
+             f"| space | mean miss, first 10 added, m | mean miss, last {tail}, m |", "|---|---|---|"]
+    lines += [f"| {RL_NAMES[k]} | {v['first_10_mean_m']:.3f} | {v['last_mean_m']:.3f} |" for k, v in s.items()]
+    lines += ["", "![augmentation](steps/throwing-augment/aug.png)"]
+    m = {k: v["last_mean_m"] for k, v in s.items()}
+    return Section("\n".join(lines), m["ae-tanh"] <= min(m.values()), "the AE space converges lowest")
+
+
+ALL = ("demo", "reduced", "full", "test")
+CH2 = ("reduced", "full", "test")
+EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
+    Experiment("table-2.1", "Table 2.1: robustness of the architectures to noise", CH2, table_2_1_steps,
+               table_2_1_report),
+    Experiment("table-2.2", "Table 2.2: parameter loss vs trajectory loss on s-MNIST", ALL, table_2_2_steps,
+               table_2_2_report),
+    Experiment("table-2.3", "Table 2.3: DMP and normalized AL-DMP losses, with and without time scaling", CH2,
+               table_2_3_steps, table_2_3_report),
+    Experiment("table-2.4", "Table 2.4: input images of every size, DMP trajectory loss", CH2, table_2_4_steps,
+               table_2_4_report),
+    Experiment("table-2.5", "Table 2.5: input images of every size, normalized AL-DMPs and time scaling", CH2,
+               table_2_5_steps, table_2_5_report),
+    Experiment("amnist-transfer", "Real handwriting: an s-MNIST-trained network on held-out a-MNIST digits",
+               ("demo", "reduced", "full"), amnist_steps, amnist_report, needs="amnist"),
+    Experiment("table-3.1", "Table 3.1: reproduction errors of the latent spaces", ALL, table_3_1_steps,
+               table_3_1_report),
+    Experiment("table-3.2", "Table 3.2: GPR throwing errors in the three spaces", ALL, table_3_2_steps,
+               table_3_2_report),
+    Experiment("fig-3.10", "Fig. 3.10: rollouts to the first hit in reinforcement learning", ("reduced", "full", "test"),
+               fig_3_10_steps, fig_3_10_report),
+    Experiment("fig-3.14", "Fig. 3.14: incremental dataset augmentation for GPR", ("reduced", "full", "test"),
+               fig_3_14_steps, fig_3_14_report),
+]}
+
+
+def default_amnist() -> Path | None:
+    """``../shared/data/amnist`` when it exists (where this project keeps the real digits)."""
+    p = Path("..") / "shared" / "data" / "amnist"
+    return p.resolve() if (p / "images.npz").is_file() else None

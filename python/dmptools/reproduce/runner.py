@@ -1,0 +1,209 @@
+"""Runs a plan of steps: finished steps are reused, the rest run in worker processes.
+
+Every step works in ``OUT/steps/<name>/``. It counts as finished when that folder holds
+``step.json`` with the step's key, a hash of its kind, its configuration and the keys of the steps
+it reads from, written atomically after the work. Anything else found there (a step killed half
+way, a step of another configuration) is removed and redone, so a killed reproduction loses the
+steps in progress and nothing else.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import time
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+
+from dmptools.fileio import atomic_file
+
+MARKER = "step.json"
+REF = "@"  # "@name/file" in a configuration: a file of step "name"
+
+
+class ReproduceError(ValueError):
+    """A plan that cannot run (unknown experiment, bad option, unwritable folder) or a step that failed."""
+
+
+@dataclass(frozen=True)
+class Step:
+    """One unit of work: ``kind`` (a function of steps.KINDS) applied to ``config``. Strings
+    "@other/file" in the configuration are files of step ``other``, which this step waits for."""
+
+    name: str
+    kind: str
+    config: dict = field(hash=False)
+    cost: float = 1.0  # rough relative duration, for the progress display's estimate
+
+    @property
+    def deps(self) -> tuple[str, ...]:
+        found: list[str] = []
+        _walk(self.config, lambda s: found.append(s[1:].split("/", 1)[0]))
+        return tuple(dict.fromkeys(found))
+
+
+def _walk(value, on_ref: Callable[[str], object]):
+    """``value`` with every reference string replaced by on_ref(ref)."""
+    if isinstance(value, str) and value.startswith(REF):
+        return on_ref(value)
+    if isinstance(value, dict):
+        return {k: _walk(v, on_ref) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_walk(v, on_ref) for v in value]
+    return value
+
+
+def order(steps: list[Step]) -> list[Step]:
+    """The steps in an order where each comes after the steps it reads from; checks the plan."""
+    by_name = {}
+    for s in steps:
+        if s.name in by_name and by_name[s.name] != s:
+            raise ReproduceError(f"two different steps are named {s.name!r}")
+        by_name[s.name] = s
+    done: dict[str, Step] = {}
+
+    def visit(s: Step, path: tuple[str, ...]) -> None:
+        if s.name in done:
+            return
+        if s.name in path:
+            raise ReproduceError(f"steps depend on each other in a circle: {' -> '.join(path + (s.name,))}")
+        for d in s.deps:
+            if d not in by_name:
+                raise ReproduceError(f"step {s.name!r} reads from {d!r}, which is not in the plan")
+            visit(by_name[d], path + (s.name,))
+        done[s.name] = s
+
+    for s in by_name.values():
+        visit(s, ())
+    return list(done.values())
+
+
+def keys(steps: list[Step]) -> dict[str, str]:
+    """A key per step that changes whenever it or anything it reads from changes."""
+    out: dict[str, str] = {}
+    for s in order(steps):
+        blob = json.dumps({"kind": s.kind, "config": s.config, "deps": {d: out[d] for d in s.deps}}, sort_keys=True)
+        out[s.name] = hashlib.sha256(blob.encode()).hexdigest()[:16]
+    return out
+
+
+def finished(folder: Path, key: str) -> dict | None:
+    """The stored result of a step finished with this key, else None."""
+    try:
+        marker = json.loads((folder / MARKER).read_text())
+    except (OSError, ValueError):
+        return None
+    return marker.get("result") if isinstance(marker, dict) and marker.get("key") == key else None
+
+
+def _worker_init(threads: int) -> None:
+    """A worker with ``threads`` torch threads that dies with the reproduction (Linux), so that a
+    killed run leaves no orphan writing into the folders the next run redoes."""
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+    os.environ["OMP_NUM_THREADS"] = str(threads)
+    import torch
+
+    torch.set_num_threads(threads)
+
+
+def _run_step(kind: str, config: dict, folder: str) -> tuple[dict, float]:
+    from dmptools.reproduce.steps import KINDS
+
+    t0 = time.perf_counter()
+    result = KINDS[kind](config, Path(folder))
+    return result, time.perf_counter() - t0
+
+
+def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads: int = 1, force: bool = False,
+             events: Callable[..., None] | None = None) -> dict[str, dict]:
+    """Runs every step not yet finished under ``root/steps`` in ``jobs`` worker processes of
+    ``threads`` torch threads each; returns {step name: result}.
+
+    ``events(kind, step, **info)`` reports progress: "plan" (info: todo, reused), "start", "done"
+    (seconds) and "failed" (error). A failed step stops the steps that read from it; the others
+    finish, then ReproduceError names the failures.
+    """
+    from dmptools.reproduce.steps import KINDS
+
+    steps = order(steps)
+    bad = sorted({s.kind for s in steps} - set(KINDS))
+    if bad:
+        raise ReproduceError(f"unknown step kind(s): {', '.join(bad)}")
+    key = keys(steps)
+    base = Path(root) / "steps"
+    base.mkdir(parents=True, exist_ok=True)
+    emit = events or (lambda *a, **k: None)
+    results: dict[str, dict] = {}
+    for s in steps:
+        if not force and (r := finished(base / s.name, key[s.name])) is not None:
+            results[s.name] = r
+    todo = [s for s in steps if s.name not in results]
+    emit("plan", None, todo=todo, reused=len(results))
+    if not todo:
+        return results
+    failed: dict[str, str] = {}
+    running: dict[Future, Step] = {}
+    workers = max(1, min(jobs, len(todo)))
+    pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
+                               initializer=_worker_init, initargs=(threads,))
+    try:
+        while todo or running:
+            ready = [s for s in todo if all(d in results or d in failed for d in s.deps)]
+            for s in sorted(ready, key=lambda s: -s.cost):  # the longest first: a shorter plan on few workers
+                todo.remove(s)
+                if any(d in failed for d in s.deps):
+                    failed[s.name] = "a step it reads from failed"
+                    emit("failed", s, error=failed[s.name])
+                    continue
+                if len(running) >= workers:
+                    todo.insert(0, s)
+                    break
+                folder = base / s.name
+                shutil.rmtree(folder, ignore_errors=True)
+                folder.mkdir(parents=True)
+                config = _walk(s.config, lambda ref: str(base / ref[1:]))
+                running[pool.submit(_run_step, s.kind, config, str(folder))] = s
+                emit("start", s)
+            if not running:
+                continue
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for f in done:
+                s = running.pop(f)
+                try:
+                    result, seconds = f.result()
+                except Exception as e:  # noqa: BLE001 - reported with the step's name, others go on
+                    failed[s.name] = f"{type(e).__name__}: {e}"
+                    emit("failed", s, error=failed[s.name])
+                    continue
+                with atomic_file(base / s.name / MARKER) as fh:
+                    fh.write(json.dumps({"key": key[s.name], "kind": s.kind, "config": s.config, "result": result,
+                                         "seconds": round(seconds, 1)}, indent=2).encode())
+                results[s.name] = result
+                emit("done", s, seconds=seconds)
+    finally:
+        pool.shutdown(cancel_futures=True)
+    if failed:
+        raise ReproduceError("; ".join(f"step {k} failed: {v}" for k, v in failed.items()))
+    return results
+
+
+def step_seconds(root: str | os.PathLike, names: list[str]) -> dict[str, float]:
+    """The compute time each finished step took when it ran."""
+    out = {}
+    for n in names:
+        try:
+            out[n] = float(json.loads((Path(root) / "steps" / n / MARKER).read_text())["seconds"])
+        except (OSError, ValueError, KeyError):
+            pass
+    return out

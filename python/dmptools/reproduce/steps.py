@@ -1,0 +1,115 @@
+"""The kinds of step a reproduction is made of, each a thin call into the library.
+
+A step function takes its configuration (references to other steps already resolved to paths)
+and a fresh, empty folder, does its work there and returns a small JSON-able result. It runs in a
+worker process, so everything it needs comes through ``cfg``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+
+def digits(cfg: dict, out: Path) -> dict:
+    """A synthetic digit dataset (``gen-data digits``)."""
+    from dmptools.digits.generate import DigitSettings, generate_digits
+
+    settings = DigitSettings.for_variant(cfg["variant"], **{k: tuple(v) if isinstance(v, list) else v
+                                                            for k, v in cfg.get("settings", {}).items()})
+    data = generate_digits(settings)
+    data.save(out / "data.npz")
+    return {"samples": len(data)}
+
+
+def amnist(cfg: dict, out: Path) -> dict:
+    """The a-MNIST digits (``gen-data amnist``); split "test" holds the held-out real digits."""
+    from dmptools.digits.amnist import import_amnist
+
+    data = import_amnist(cfg["source"], image_size=cfg.get("image_size", 40), copies=cfg.get("copies", 1))
+    data.save(out / "data.npz")
+    return {"samples": len(data)}
+
+
+def classifier(cfg: dict, out: Path) -> dict:
+    """The legibility classifier of ``dmptools eval``, trained once for every evaluation."""
+    from dmptools.evaluation.legibility import clean_classifier
+
+    clean_classifier(cfg["image_size"], cache=out / "classifier.pt")
+    return {"image_size": cfg["image_size"]}
+
+
+def train(cfg: dict, out: Path) -> dict:
+    """A training run (``dmptools train``) into ``out/run``."""
+    from dmptools.training.config import TrainConfig
+    from dmptools.training.loop import train as train_run
+
+    summary = train_run(TrainConfig.from_dict(cfg), out / "run")
+    return {"best_epoch": summary.get("best_epoch"), "epochs": summary.get("epochs_run"),
+            "best_val_error_px": summary.get("best_val_error_px")}
+
+
+def evaluate(cfg: dict, out: Path) -> dict:
+    """``dmptools eval`` of one run on one dataset split, written into ``out``."""
+    from dmptools.evaluation.report import evaluate_run
+
+    s = evaluate_run(cfg["run"], cfg["data"], cfg.get("split", "test"), sizes=cfg.get("sizes", ()),
+                     legible=cfg.get("legible", True), threads=1, out=out, classifier_cache=cfg.get("classifier"))
+    return {"errors": s["errors"], "legibility": s.get("legibility"), "sizes": s.get("sizes", {})}
+
+
+def compare(cfg: dict, out: Path) -> dict:
+    """``dmptools eval compare``: the runs' errors on the same samples and the test between them."""
+    from dmptools.evaluation.report import compare_runs
+
+    r = compare_runs(cfg["runs"], cfg["data"], cfg.get("split", "test"), out=out, names=cfg["names"], threads=1)
+    return {"errors": r["errors"], "test": r["test"]}
+
+
+def throwing_data(cfg: dict, out: Path) -> dict:
+    """``gen-data throwing`` on the 3.4.1 grid at ``per_metre`` targets per metre."""
+    from dmptools.throwing.dataset import generate_dataset
+
+    data = generate_dataset(per_metre=cfg["per_metre"], seed=cfg.get("seed", 0))
+    data.save(out / "data.npz")
+    return {"throws": len(data), "targets": data.manifest["targets_asked"], "max_fit_error_rad": float(data.dmp_error.max())}
+
+
+def throwing_latent(cfg: dict, out: Path) -> dict:
+    """``throw-rl latent``: the AE, linear AE and PCA spaces and Table 3.1."""
+    from dmptools.throwing.experiments import latent_experiment
+
+    return latent_experiment(cfg["data"], out, epochs=cfg["epochs"], patience=cfg.get("patience", 50),
+                             seed=cfg.get("seed", 0))
+
+
+def throwing_gpr(cfg: dict, out: Path) -> dict:
+    """``throw-rl gpr``: Table 3.2, each prediction thrown in MuJoCo."""
+    from dmptools.throwing.experiments import gpr_table_experiment
+
+    table = gpr_table_experiment(cfg["latent"], out, seed=cfg.get("seed", 0), n_train=cfg.get("n_train", 10),
+                                 n_test=cfg.get("n_test", 7))
+    return {"table_3_2": table}
+
+
+def throwing_rl(cfg: dict, out: Path) -> dict:
+    """``throw-rl rl``: rollouts to the first hit (Fig. 3.10), sessions in this process."""
+    from dmptools.throwing.experiments import rl_experiment
+
+    summary = rl_experiment(cfg["data"], cfg["latent"], out, runs=cfg["runs"], max_rollouts=cfg["max_rollouts"], jobs=1)
+    return {"summary": summary}
+
+
+def throwing_augment(cfg: dict, out: Path) -> dict:
+    """``throw-rl augment``: incremental dataset augmentation (Fig. 3.14)."""
+    from dmptools.throwing.experiments import augmentation_experiment
+
+    summary = augmentation_experiment(cfg["data"], cfg["latent"], out, cfg["repetitions"], cfg["additions"], jobs=1)
+    return {"summary": summary}
+
+
+KINDS: dict[str, Callable[[dict, Path], dict]] = {
+    "digits": digits, "amnist": amnist, "classifier": classifier, "train": train, "evaluate": evaluate,
+    "compare": compare, "throwing-data": throwing_data, "throwing-latent": throwing_latent,
+    "throwing-gpr": throwing_gpr, "throwing-rl": throwing_rl, "throwing-augment": throwing_augment,
+}

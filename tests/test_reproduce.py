@@ -1,0 +1,156 @@
+"""``dmptools reproduce``: the whole plan at the test scale, reuse, a kill and a restart, bad options,
+and the runner's bookkeeping."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from dmptools.cli import app
+from dmptools.reproduce import ReproduceError, plan, reproduce
+from dmptools.reproduce.runner import Step, keys, run_plan
+
+
+def tables(md: str) -> list[list[list[str]]]:
+    """Every Markdown table of ``md`` as rows of cells; checks that each is well formed."""
+    found, rows = [], []
+    for line in md.splitlines() + [""]:
+        if line.startswith("|"):
+            assert line.endswith("|"), line
+            rows.append([c.strip() for c in line.strip("|").split("|")])
+        elif rows:
+            assert len(rows) >= 3, rows
+            assert set("".join(rows[1])) <= {"-"}, f"no separator row under {rows[0]}"
+            assert all(len(r) == len(rows[0]) for r in rows), rows
+            found.append(rows)
+            rows = []
+    return found
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    events = []
+    n_steps = len({s.name for s in plan("test", amnist=None)[2]})
+    report = reproduce(out, "test", amnist=None, jobs=2, events=lambda kind, step, **i: events.append((kind, step, i)))
+    return out, report.read_text(), events, n_steps
+
+
+def test_the_test_scale_runs_end_to_end_and_its_tables_parse(finished):
+    out, md, events, n_steps = finished
+    found = tables(md)
+    assert len(found) == 13  # the summary, two for Table 2.1, three for Table 2.5, one for each of the other six
+    summary = found[0]
+    assert [r[0].split("](")[0].lstrip("[") for r in summary[2:4]] == [
+        "Table 2.1: robustness of the architectures to noise", "Table 2.2: parameter loss vs trajectory loss on s-MNIST"]
+    t22 = next(t for t in found if t[0][:2] == ["network", "loss"])
+    dmptools_col = [r[2] for r in t22[2:4]]
+    assert all(float(c.split(" ± ")[0]) > 0 for c in dmptools_col)
+    assert t22[4][2].startswith("t(")
+    for fig in ("steps/eval-cimednet-trajectory/overlay.png", "steps/throwing-gpr/gpr.png"):
+        assert f"]({fig})" in md and (out / fig).stat().st_size > 1000
+    report = json.loads((out / "report.json").read_text())
+    assert set(report["experiments"]) == {"table-2.1", "table-2.2", "table-2.3", "table-2.4", "table-2.5", "table-3.1",
+                                          "table-3.2", "fig-3.10", "fig-3.14"}
+    sizes = next(t for t in found if t[0][:3] == ["size", "CIMEDNet+", "VIMEDNet"])
+    assert [r[0] for r in sizes[2:]] == ["60 x 60", "120 x 120"] and sizes[3][3] == "/"
+    assert all(isinstance(v["held"], bool) for v in report["experiments"].values())
+    started = [s.name for k, s, _ in events if k == "start"]
+    assert len(started) == len(set(started)) == n_steps  # shared steps (datasets, runs) run once
+
+
+def test_a_second_run_does_no_work_and_gives_the_same_report(finished):
+    out, md, _, n_steps = finished
+    events = []
+    reproduce(out, "test", amnist=None, events=lambda kind, step, **i: events.append((kind, i)))
+    assert events == [("plan", {"todo": [], "reused": n_steps})]
+    assert (out / "report.md").read_text() == md
+
+
+def test_a_killed_run_restarts_and_completes_with_the_same_report(finished, tmp_path):
+    _, md, _, n_steps = finished
+    out = tmp_path / "killed"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[1] / "python"),
+                                                        os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen([sys.executable, "-m", "dmptools", "reproduce", "--scale", "test", "--out", str(out)],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    marker = out / "steps" / "smnist" / "step.json"
+    deadline = time.time() + 120
+    while not marker.exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    assert marker.exists(), "the first step never finished"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (out / "report.md").exists()
+    events = []
+    reproduce(out, "test", amnist=None, events=lambda kind, step, **i: events.append((kind, i)))
+    plan_info = events[0][1]
+    assert plan_info["reused"] >= 1 and len(plan_info["todo"]) < n_steps
+    assert (out / "report.md").read_text() == md
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--only", "table-9"], "unknown experiment(s) table-9"),
+    (["--scale", "huge"], "unknown scale 'huge'"),
+    (["--scale", "demo", "--only", "fig-3.10"], "fig-3.10 has no demo scale"),
+    (["--amnist", "/nonexistent"], "does not hold the a-MNIST files"),
+])
+def test_bad_options_get_one_line_errors(tmp_path, args, message):
+    r = CliRunner().invoke(app, ["reproduce", "--out", str(tmp_path / "o"), *args])
+    assert r.exit_code == 1 and message in r.output and "Traceback" not in r.output
+    assert not (tmp_path / "o").exists()  # refused before anything is created
+
+
+def test_an_unwritable_out_is_refused_before_any_work(tmp_path):
+    (tmp_path / "file").write_text("x")
+    r = CliRunner().invoke(app, ["reproduce", "--scale", "test", "--out", str(tmp_path / "file")])
+    assert r.exit_code == 1 and "exists and is not a directory" in r.output
+    assert (tmp_path / "file").read_text() == "x"
+
+
+def test_amnist_transfer_is_skipped_without_the_data():
+    chosen, skipped, _ = plan("demo", amnist=None)
+    assert "amnist-transfer" not in chosen and skipped == ["amnist-transfer: needs --amnist DIR"]
+    chosen, _, steps = plan("demo", amnist=None)
+    assert {"train-cimednet-parameter", "train-cimednet-trajectory", "throwing-gpr"} <= {s.name for s in steps}
+
+
+def test_keys_follow_the_configuration_and_what_a_step_reads():
+    a = Step("a", "digits", {"variant": "s-mnist", "settings": {"n_per_digit": 1}})
+    b = Step("b", "classifier", {"x": "@a/data.npz"})
+    k1 = keys([a, b])
+    k2 = keys([Step("a", "digits", {"variant": "s-mnist", "settings": {"n_per_digit": 2}}), b])
+    assert k1["a"] != k2["a"] and k1["b"] != k2["b"]  # a change upstream redoes what reads from it
+    assert keys([b, a]) == k1
+    with pytest.raises(ReproduceError, match="not in the plan"):
+        keys([b])
+    with pytest.raises(ReproduceError, match="two different steps"):
+        keys([a, Step("a", "digits", {"variant": "gray", "settings": {"n_per_digit": 1}})])
+
+
+def test_a_failed_step_stops_its_dependents_and_the_rest_finish(tmp_path):
+    good = Step("good", "digits", {"variant": "s-mnist", "settings": {"n_per_digit": 3, "digits": [0]}})
+    bad = Step("bad", "digits", {"variant": "no-such-variant", "settings": {"n_per_digit": 1}})
+    after = Step("after", "classifier", {"image_size": 40, "input": "@bad/data.npz"})
+    events = []
+    with pytest.raises(ReproduceError, match="step bad failed: ValueError: unknown variant") as e:
+        run_plan([good, bad, after], tmp_path, jobs=2, events=lambda kind, step, **i: events.append((kind, step.name
+                                                                                                    if step else None)))
+    assert "step after failed: a step it reads from failed" in str(e.value)
+    assert ("done", "good") in events and ("start", "after") not in events
+    assert (tmp_path / "steps" / "good" / "step.json").is_file()
+    # a stale or half-written step is redone, a finished one reused
+    (tmp_path / "steps" / "good" / "leftover").write_text("x")
+    json_path = tmp_path / "steps" / "good" / "step.json"
+    marker = json.loads(json_path.read_text())
+    json_path.write_text(json.dumps({**marker, "key": "stale"}))
+    res = run_plan([good], tmp_path, jobs=1)
+    assert res["good"] == {"samples": 3} and not (tmp_path / "steps" / "good" / "leftover").exists()
