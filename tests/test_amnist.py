@@ -91,3 +91,18 @@ def test_bad_source_is_reported(tmp_path):
     (tmp_path / "bad.json").write_text('{"Path": 3}')
     with pytest.raises(ValueError, match="not an a-MNIST trajectory file"):
         read_trajectory(tmp_path / "bad.json")
+
+
+def test_the_dissertations_a_mnist_has_its_own_test_share():
+    """Table 2.2's a-MNIST column: digits 3 and 5 only, split by source image into train,
+    validation and test, the copies of an image in the split of their source."""
+    from dmptools.digits.amnist import import_amnist
+
+    data = import_amnist(SOURCE, copies=2, split_fractions=(0.7, 0.15, 0.15), train_digits_only=True)
+    assert set(np.unique(data.labels)) == {3, 5} and len(data) == 2 * 1044
+    codes = data.split.reshape(-1, 2)
+    assert np.all(codes == codes[:, :1])
+    share = np.bincount(codes[:, 0], minlength=3) / len(codes)
+    assert np.allclose(share, (0.7, 0.15, 0.15), atol=0.02)
+    with pytest.raises(ValueError, match="needs train_digits_only"):
+        import_amnist(SOURCE, split_fractions=(0.7, 0.15, 0.15))

@@ -51,10 +51,10 @@ def test_the_test_scale_runs_end_to_end_and_its_tables_parse(finished):
     summary = found[0]
     assert [r[0].split("](")[0].lstrip("[") for r in summary[2:4]] == [
         "Table 2.1: robustness of the architectures to noise", "Table 2.2: parameter loss vs trajectory loss on s-MNIST"]
-    t22 = next(t for t in found if t[0][:2] == ["network", "loss"])
-    dmptools_col = [r[2] for r in t22[2:4]]
+    t22 = next(t for t in found if t[0][:3] == ["data", "network", "loss"])
+    dmptools_col = [r[3] for r in t22[2:4]]
     assert all(float(c.split(" ± ")[0]) > 0 for c in dmptools_col)
-    assert t22[4][2].startswith("t(")
+    assert t22[4][3].startswith("t(")
     for fig in ("steps/eval-cimednet-trajectory/overlay.png", "steps/throwing-gpr/gpr.png"):
         assert f"]({fig})" in md and (out / fig).stat().st_size > 1000
     report = json.loads((out / "report.json").read_text())

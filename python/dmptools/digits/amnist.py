@@ -67,14 +67,21 @@ def rescale_points(points_xy: np.ndarray, source: int, size: int) -> np.ndarray:
 
 
 def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, copies: int = 10,
-                  split_fractions: tuple[float, float] = (0.85, 0.15), seed: int = 0,
-                  progress: Callable[[int], None] | None = None):
-    """Reads a-MNIST from ``source`` and returns a DigitDataset (see the module docstring)."""
+                  split_fractions: tuple[float, ...] = (0.85, 0.15), seed: int = 0,
+                  progress: Callable[[int], None] | None = None, train_digits_only: bool = False):
+    """Reads a-MNIST from ``source`` and returns a DigitDataset (see the module docstring).
+
+    ``train_digits_only``: only digits 3 and 5 (the dissertation's a-MNIST, Table 2.2); then
+    ``split_fractions`` may hold three shares, (train, validation, test) by source image."""
     source = Path(source)
     if not (source / "images.npz").is_file() or not (source / "trajectories").is_dir():
         raise FileNotFoundError(f"{source} does not look like the a-MNIST folder (images.npz and trajectories/)")
     if copies < 1:
         raise ValueError(f"copies must be >= 1, got {copies}")
+    n_shares = (2, 3) if train_digits_only else (2,)
+    if len(split_fractions) not in n_shares or min(split_fractions) < 0 or abs(sum(split_fractions) - 1) > 1e-9:
+        raise ValueError(f"split_fractions must be {' or '.join(map(str, n_shares))} non-negative shares summing to 1 "
+                         f"(a test share of digits 3 and 5 needs train_digits_only), got {split_fractions}")
     with np.load(source / "images.npz", allow_pickle=False) as z:
         index, labels, images = z["index"], z["labels"], z["images"]
     if images.shape[1:] != (SOURCE_SIZE, SOURCE_SIZE):
@@ -85,6 +92,8 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
     c = (image_size - 1) / 2
     for f in files:
         mnist_index, label, pts = read_trajectory(f)
+        if train_digits_only and label not in TRAIN_DIGITS:
+            continue
         if mnist_index not in row_of:
             raise ValueError(f"{f}: image {mnist_index} is not in images.npz")
         r = row_of[mnist_index]
@@ -110,11 +119,12 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
     labels_arr, groups = np.asarray(out_labels, np.int64), np.asarray(groups)
     train = np.isin(labels_arr, TRAIN_DIGITS)
     split = np.full(len(labels_arr), 2, np.int8)
-    fractions = (split_fractions[0], split_fractions[1], 0.0)
+    fractions = (*split_fractions, 0.0)[:3]
     split[train] = assign_splits(labels_arr[train], fractions, np.random.default_rng([seed, 7]), groups[train])
     manifest = {"variant": "a-mnist", "seed": seed, "source": str(source),
                 "settings": {"image_size": image_size, "dt": dt, "copies": copies, "train_digits": list(TRAIN_DIGITS),
-                             "split_fractions": list(split_fractions)},
-                "note": "split 2 (test) is real handwriting held out from training and tuning"}
+                             "split_fractions": list(split_fractions), "train_digits_only": train_digits_only},
+                "note": ("split 2 (test) holds a share of the images of digits 3 and 5" if train_digits_only else
+                         "split 2 (test) is real handwriting held out from training and tuning")}
     return assemble(np.stack(out_images), labels_arr, out_traj, split, manifest, DMP(dt=dt, fit_method="trajectory"),
                     ALDMP())

@@ -29,20 +29,22 @@ SCALES: dict[str, dict] = {
     "demo": {"per_digit": 500, "epochs": 100, "pretrain": 50, "patience": 60, "nets": ("cimednet",), "legible": True,
              **_CH3},
     "reduced": {"per_digit": 1000, "epochs": 100, "pretrain": 50, "patience": 60, "nets": ("imednet", "cimednet"),
-                "legible": True, "noise_per_digit": 300, "per_digit_0689": 1000, "bg_per_digit": 500,
+                "legible": True, "amnist_column": True, "noise_per_digit": 300, "per_digit_0689": 1000, "bg_per_digit": 500,
                 "bg_per_digit_0689": 1000, "bg_epochs": 40, "cimednet_sizes": (60, 80), "eval_sizes": SIZES, **_CH3},
     "full": {"per_digit": 2000, "epochs": 1000, "pretrain": 100, "patience": 60, "nets": ("imednet", "cimednet"),
-             "legible": True, "noise_per_digit": 300, "per_digit_0689": 5000, "bg_per_digit": 2000,
+             "legible": True, "amnist_column": True, "noise_per_digit": 300, "per_digit_0689": 5000, "bg_per_digit": 2000,
              "bg_per_digit_0689": 5000, "bg_epochs": 1000, "cimednet_sizes": (60, 80, 120), "eval_sizes": SIZES,
              **_CH3},
 }
 PUBLIC_SCALES = ("demo", "reduced", "full")  # "test" is for the test suite only
 
 NET_TITLES = {"imednet": "IMEDNet", "cimednet": "CIMEDNet"}
-TABLE_2_2 = {  # s-MNIST column: (parameter loss), (trajectory loss), t(5998)
-    "imednet": ((0.215, 0.084), (0.134, 0.045), 46.83),
-    "cimednet": ((0.194, 0.076), (0.131, 0.063), 35.37),
+TABLE_2_2 = {  # per dataset: (parameter loss), (trajectory loss), t(5998)
+    "smnist": {"imednet": ((0.215, 0.084), (0.134, 0.045), 46.83), "cimednet": ((0.194, 0.076), (0.131, 0.063), 35.37)},
+    "amnist35": {"imednet": ((0.322, 0.137), (0.231, 0.104), 29.12),
+                 "cimednet": ((0.389, 0.183), (0.319, 0.142), 17.82)},
 }
+DATASETS_2_2 = {"smnist": "s-MNIST", "amnist35": "a-MNIST (3, 5)"}
 
 
 @dataclass(frozen=True)
@@ -114,39 +116,58 @@ def _evaluate(name: str, run: str, data: str, sc: dict, legible: bool | None = N
     return Step(name, "evaluate", cfg, cost=0.5 + 0.1 * len(sizes))
 
 
+def _datasets_2_2(sc: dict, ctx: dict) -> list[str]:
+    """s-MNIST, and the dissertation's a-MNIST (digits 3 and 5) where the scale has it and the data is there."""
+    return ["smnist", *(["amnist35"] if sc.get("amnist_column") and ctx.get("amnist") else [])]
+
+
+def _suffix(data: str) -> str:
+    return "" if data == "smnist" else f"-{data}"
+
+
 def table_2_2_steps(sc: dict, ctx: dict) -> list[Step]:
     steps = [_smnist(sc), *([_classifier()] if sc["legible"] else [])]
-    for net in sc["nets"]:
-        for loss in ("parameter", "trajectory"):
-            steps += [_train(f"train-{net}-{loss}", "smnist", sc, net, loss),
-                      _evaluate(f"eval-{net}-{loss}", f"train-{net}-{loss}", "@smnist/data.npz", sc)]
-        steps.append(Step(f"compare-{net}", "compare", {
-            "runs": [f"@train-{net}-parameter/run", f"@train-{net}-trajectory/run"], "data": "@smnist/data.npz",
-            "names": ["parameter loss (2.35)", "trajectory loss (2.36)"]}, cost=0.5))
+    for data in _datasets_2_2(sc, ctx):
+        if data == "amnist35":
+            steps.append(Step("amnist35", "amnist", {"source": str(ctx["amnist"]), "image_size": 40, "copies": 10,
+                                                     "split_fractions": [0.7, 0.15, 0.15], "train_digits_only": True},
+                              cost=1.0))
+        n = 7 * sc["per_digit"] if data == "smnist" else 7300
+        for net in sc["nets"]:
+            runs = []
+            for loss in ("parameter", "trajectory"):
+                run = f"train-{net}-{loss}{_suffix(data)}"
+                runs.append(f"@{run}/run")
+                steps += [_train(run, data, sc, net, loss, samples=n),
+                          _evaluate(f"eval-{net}-{loss}{_suffix(data)}", run, f"@{data}/data.npz", sc,
+                                    legible=sc["legible"] and data == "smnist")]
+            steps.append(Step(f"compare-{net}{_suffix(data)}", "compare", {
+                "runs": runs, "data": f"@{data}/data.npz", "names": ["parameter loss (2.35)", "trajectory loss (2.36)"]},
+                cost=0.5))
     return steps
 
 
 def table_2_2_report(res: dict, sc: dict, ctx: dict) -> Section:
-    lines = ["| network | loss | DTW error, px (dmptools) | dissertation | legible (predicted) |", "|---|---|---|---|---|"]
+    lines = ["| data | network | loss | DTW error, px (dmptools) | dissertation | legible (predicted) |",
+             "|---|---|---|---|---|---|"]
     held = True
-    tests = []
-    for net in sc["nets"]:
-        pub = TABLE_2_2[net]
-        for i, loss in enumerate(("parameter", "trajectory")):
-            e = res[f"eval-{net}-{loss}"]
-            o = e["errors"]["overall"]
-            lines.append(f"| {NET_TITLES[net]} | {loss} loss ({'2.35' if i == 0 else '2.36'}) | {_pm(o['mean'], o['std'])} "
-                         f"| {_pm(*pub[i])} | {_share(e.get('legibility'))} |")
-        t = res[f"compare-{net}"]["test"]
-        lines.append(f"| {NET_TITLES[net]} | t-test | t({t['df']}) = {t['t']:.2f}, {format_p(t['p'])} | "
-                     f"t(5998) = {pub[2]:.2f}, p < 0.001 | |")
-        errs = res[f"compare-{net}"]["errors"]
-        a, b = (v["mean"] for v in errs.values())
-        held &= bool(b < a and t["p"] < 1e-3)
-        tests.append(net)
+    for data in _datasets_2_2(sc, ctx):
+        for net in sc["nets"]:
+            pub = TABLE_2_2[data][net]
+            for i, loss in enumerate(("parameter", "trajectory")):
+                e = res[f"eval-{net}-{loss}{_suffix(data)}"]
+                o = e["errors"]["overall"]
+                lines.append(f"| {DATASETS_2_2[data]} | {NET_TITLES[net]} | {loss} loss ({'2.35' if i == 0 else '2.36'}) "
+                             f"| {_pm(o['mean'], o['std'])} | {_pm(*pub[i])} | {_share(e.get('legibility'))} |")
+            c = res[f"compare-{net}{_suffix(data)}"]
+            t = c["test"]
+            lines.append(f"| {DATASETS_2_2[data]} | {NET_TITLES[net]} | t-test | t({t['df']}) = {t['t']:.2f}, "
+                         f"{format_p(t['p'])} | t(5998) = {pub[2]:.2f}, p < 0.001 | |")
+            a, b = (v["mean"] for v in c["errors"].values())
+            held &= bool(b < a and t["p"] < 1e-3)
     fig = f"steps/eval-{sc['nets'][-1]}-trajectory/overlay.png"
-    md = "\n".join([*lines, "", f"Test trajectories blue, {NET_TITLES[sc['nets'][-1]]} with the trajectory loss red:",
-                    "", f"![overlay]({fig})"])
+    md = "\n".join([*lines, "", f"s-MNIST test trajectories blue, {NET_TITLES[sc['nets'][-1]]} with the trajectory loss "
+                    "red:", "", f"![overlay]({fig})"])
     return Section(md, held, "the trajectory loss (2.36) beats the parameter loss (2.35), p < 0.001")
 
 

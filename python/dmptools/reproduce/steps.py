@@ -26,7 +26,9 @@ def amnist(cfg: dict, out: Path) -> dict:
     """The a-MNIST digits (``gen-data amnist``); split "test" holds the held-out real digits."""
     from dmptools.digits.amnist import import_amnist
 
-    data = import_amnist(cfg["source"], image_size=cfg.get("image_size", 40), copies=cfg.get("copies", 1))
+    data = import_amnist(cfg["source"], image_size=cfg.get("image_size", 40), copies=cfg.get("copies", 1),
+                         split_fractions=tuple(cfg.get("split_fractions", (0.85, 0.15))),
+                         train_digits_only=cfg.get("train_digits_only", False))
     data.save(out / "data.npz")
     return {"samples": len(data)}
 
