@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+import dmptools
 from dmptools.cli import app
 from dmptools.reproduce import ReproduceError, plan, reproduce
 from dmptools.reproduce.runner import Step, keys, run_plan
@@ -78,15 +79,17 @@ def test_a_second_run_does_no_work_and_gives_the_same_report(finished):
 def test_a_killed_run_restarts_and_completes_with_the_same_report(finished, tmp_path):
     _, md, _, n_steps = finished
     out = tmp_path / "killed"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[1] / "python"),
-                                                        os.environ.get("PYTHONPATH", "")])}
-    proc = subprocess.Popen([sys.executable, "-m", "dmptools", "reproduce", "--scale", "test", "--out", str(out)],
-                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # the child imports the dmptools this test imports (installed, or the source tree with its extension)
+    env = {**os.environ, "PYTHONPATH": str(Path(dmptools.__file__).parents[1])}
+    log = tmp_path / "child.log"
+    with open(log, "w") as f:
+        proc = subprocess.Popen([sys.executable, "-m", "dmptools", "reproduce", "--scale", "test", "--out", str(out)],
+                                env=env, stdout=f, stderr=subprocess.STDOUT)
     marker = out / "steps" / "smnist" / "step.json"
     deadline = time.time() + 120
     while not marker.exists() and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
-    assert marker.exists(), "the first step never finished"
+    assert marker.exists(), f"the first step never finished: {log.read_text()[-2000:]}"
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not (out / "report.md").exists()

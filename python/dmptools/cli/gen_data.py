@@ -26,6 +26,8 @@ def _digits(text: str) -> tuple[int, ...]:
 def digits(
     out: Path = typer.Option(..., "--out", help="Dataset file to write (.npz); written atomically."),
     variant: str = typer.Option("s-mnist", help="s-mnist, awgn-19.0, awgn-9.5, mb, rc-awgn, gray or vts (2.5.1.2)."),
+    style: str = typer.Option("s-mnist", "--style", help="Shape and style family: s-mnist (the dissertation's) or "
+                              "natural (writer traits, alternative forms, MNIST's pen and normalisation, human timing)."),
     digit_list: str = typer.Option("0,1,2,3,4,5,6,7,8,9", "--digits", help="Comma-separated digits, e.g. 0,6,8,9."),
     n_per_digit: int = typer.Option(2000, "--n-per-digit", min=1, help="Samples per digit."),
     image_size: int = typer.Option(40, "--image-size", min=16, help="Digit image size in px."),
@@ -41,7 +43,7 @@ def digits(
     from dmptools.digits.preview import write_preview
 
     try:
-        settings = DigitSettings.for_variant(variant, digits=_digits(digit_list), n_per_digit=n_per_digit,
+        settings = DigitSettings.for_variant(variant, style=style, digits=_digits(digit_list), n_per_digit=n_per_digit,
                                              image_size=image_size, background=background or None,
                                              only_split=only_split, seed=seed)
     except ValueError as e:

@@ -10,6 +10,7 @@ import numpy as np
 
 import dmptools
 import dmptools.arrays
+from dmptools.digits import natural as N
 from dmptools.digits import render as R
 from dmptools.digits.backgrounds import background_bank, composite
 from dmptools.digits.dataset import FORMAT, SPLITS, VERSION, DigitDataset, _offsets
@@ -17,6 +18,7 @@ from dmptools.digits.strokes import digit_path
 from dmptools.primitives import ALDMP, DMP
 
 # The dissertation's named datasets, as settings on top of DigitSettings' defaults.
+STYLES = ("s-mnist", "natural")  # shape and style families (natural.py for the second)
 VARIANTS: dict[str, dict] = {
     "s-mnist": {},
     "awgn-19.0": {"snr": 19.0},
@@ -33,6 +35,7 @@ class DigitSettings:
     """Every setting of the generator; recorded in the dataset manifest."""
 
     variant: str = "s-mnist"
+    style: str = "s-mnist"        # shape and style family: "s-mnist" (the dissertation's) or "natural"
     digits: tuple[int, ...] = tuple(range(10))
     n_per_digit: int = 2000
     image_size: int = 40          # lengths below (height, width, blur, shift) scale with it
@@ -70,6 +73,8 @@ class DigitSettings:
             raise ValueError(f"image_size must be >= 16 px, got {self.image_size}")
         if self.background is not None and self.background < self.image_size:
             raise ValueError(f"background ({self.background} px) must be at least image_size ({self.image_size} px)")
+        if self.style not in STYLES:
+            raise ValueError(f"unknown style {self.style!r}; choose one of {', '.join(STYLES)}")
         if self.only_split not in (None, *SPLITS):
             raise ValueError(f"only_split must be one of {sorted(SPLITS)} or None, got {self.only_split!r}")
         if len(self.split_fractions) != 3 or abs(sum(self.split_fractions) - 1) > 1e-9 or min(self.split_fractions) < 0:
@@ -90,12 +95,16 @@ def _sample(settings: DigitSettings, label: int, index: int):
     width, ink, paper = s.width, 1.0, 0.0
     if s.gray:
         width, ink, paper = style_rng.uniform(1.5, 4.0), style_rng.uniform(0.6, 1.0), style_rng.uniform(0.0, 0.4)
-    path = digit_path(label, shape_rng, s.image_size, s.height * k, s.corner_radius)
-    if s.affine:
-        c = (s.image_size - 1) / 2
-        path = R.apply_affine_points(R.random_affine(shape_rng, (c, c), shift=3.0 * k), path)
-    traj = R.sample_trajectory(path, s.n_samples, s.dt, style_rng.uniform(-1, 1) if s.vts else None)
-    img = R.render(path, s.image_size, width * k, s.blur_sigma * k, ink, paper)
+    if s.style == "natural":
+        path, img = _natural_sample(s, label, shape_rng, np.random.default_rng([s.seed, index, 2]), ink, paper)
+        traj = N.sample_natural(path, s.n_samples, s.dt, style_rng.uniform(-1, 1) if s.vts else None)
+    else:
+        path = digit_path(label, shape_rng, s.image_size, s.height * k, s.corner_radius)
+        if s.affine:
+            c = (s.image_size - 1) / 2
+            path = R.apply_affine_points(R.random_affine(shape_rng, (c, c), shift=3.0 * k), path)
+        traj = R.sample_trajectory(path, s.n_samples, s.dt, style_rng.uniform(-1, 1) if s.vts else None)
+        img = R.render(path, s.image_size, width * k, s.blur_sigma * k, ink, paper)
     if s.motion_blur:
         img = R.motion_blur(img)
     if s.reduced_contrast:
@@ -103,6 +112,18 @@ def _sample(settings: DigitSettings, label: int, index: int):
     if s.snr is not None:
         img = R.add_awgn(img, s.snr, style_rng, paper)
     return img, traj
+
+
+def _natural_sample(s: DigitSettings, label: int, shape_rng, pen_rng, ink: float, paper: float):
+    """The ``natural`` family's path (in pixels) and image: MNIST's pen and normalisation. The pen
+    has its own generator, so every variant of a seed draws the same trajectories."""
+    k = s.image_size / 40
+    width = pen_rng.uniform(2.2, 4.6) * k
+    blur = pen_rng.uniform(0.4, 0.8) * k
+    gain = pen_rng.uniform(1.1, 1.5)  # a saturated core, like MNIST's scans
+    path = N.mnist_frame(N.natural_path(label, shape_rng)[0], s.image_size, width)
+    img = np.clip(gain * R.render(path, s.image_size, width, blur), 0.0, 1.0)
+    return path, (paper + (ink - paper) * img).astype(np.float32)
 
 
 def assign_splits(labels: np.ndarray, fractions: Sequence[float], rng: np.random.Generator,

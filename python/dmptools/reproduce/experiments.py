@@ -423,9 +423,9 @@ def table_2_5_report(res: dict, sc: dict, ctx: dict) -> Section:
 
 
 def _throwing(sc: dict) -> list[Step]:
-    return [Step("throwing", "throwing-data", {"per_metre": sc["per_metre"], "seed": 0}, cost=sc["per_metre"] / 8),
+    return [Step("throwing", "throwing-data", {"per_metre": sc["per_metre"], "seed": 0}, cost=sc["per_metre"] / 64),
             Step("throwing-latent", "throwing-latent", {"data": "@throwing/data.npz", "epochs": sc["ae_epochs"],
-                                                        "seed": 0}, cost=1.0)]
+                                                        "seed": 0}, cost=0.6)]
 
 
 def table_3_1_steps(sc: dict, ctx: dict) -> list[Step]:
@@ -448,7 +448,7 @@ def table_3_1_report(res: dict, sc: dict, ctx: dict) -> Section:
 def table_3_2_steps(sc: dict, ctx: dict) -> list[Step]:
     n_train, n_test = sc["gpr"]
     return [*_throwing(sc), Step("throwing-gpr", "throwing-gpr", {"latent": "@throwing-latent", "n_train": n_train,
-                                                                  "n_test": n_test, "seed": 0}, cost=2.0)]
+                                                                  "n_test": n_test, "seed": 0}, cost=0.4)]
 
 
 def table_3_2_report(res: dict, sc: dict, ctx: dict) -> Section:
@@ -467,7 +467,7 @@ def table_3_2_report(res: dict, sc: dict, ctx: dict) -> Section:
 def fig_3_10_steps(sc: dict, ctx: dict) -> list[Step]:
     runs, rollouts = sc["rl"]
     return [*_throwing(sc), Step("throwing-rl", "throwing-rl", {"data": "@throwing/data.npz", "latent": "@throwing-latent",
-                                                                "runs": runs, "max_rollouts": rollouts}, cost=4.0 * runs)]
+                                                                "runs": runs, "max_rollouts": rollouts}, cost=0.25 * runs)]
 
 
 def fig_3_10_report(res: dict, sc: dict, ctx: dict) -> Section:
@@ -487,7 +487,7 @@ def fig_3_14_steps(sc: dict, ctx: dict) -> list[Step]:
     reps, additions = sc["augment"]
     return [*_throwing(sc), Step("throwing-augment", "throwing-augment", {
         "data": "@throwing/data.npz", "latent": "@throwing-latent", "repetitions": reps, "additions": additions},
-        cost=reps * additions / 10)]
+        cost=reps * additions / 300)]
 
 
 def fig_3_14_report(res: dict, sc: dict, ctx: dict) -> Section:

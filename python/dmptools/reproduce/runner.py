@@ -38,7 +38,7 @@ class Step:
     name: str
     kind: str
     config: dict = field(hash=False)
-    cost: float = 1.0  # rough relative duration, for the progress display's estimate
+    cost: float = 1.0  # rough duration in minutes of one core, for the order of work and the ETA
 
     @property
     def deps(self) -> tuple[str, ...]:

@@ -1,0 +1,103 @@
+"""The ``natural`` digit family: every form is drawn, trajectories lie on the ink, human timing,
+MNIST's normalisation, determinism, and the s-MNIST family untouched."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from dmptools.digits import DigitSettings, generate_digits
+from dmptools.digits import natural as N
+from dmptools.digits.generate import _sample
+from dmptools.digits.strokes import pieces_to_path
+
+
+@pytest.fixture(scope="module")
+def data():
+    return generate_digits(DigitSettings(style="natural", n_per_digit=30, seed=3))
+
+
+def along(img, traj):
+    return cv2.remap(img, traj[:, 0].astype(np.float32)[None], traj[:, 1].astype(np.float32)[None], cv2.INTER_LINEAR)[0]
+
+
+@pytest.mark.parametrize("digit", range(10))
+def test_every_form_is_drawn_and_is_one_continuous_stroke(digit):
+    rng = np.random.default_rng(digit)
+    chosen = {N.choose_form(digit, rng) for _ in range(300)}
+    assert chosen == set(N.FORMS[digit])  # every alternative form occurs
+    for form in N.FORMS[digit]:
+        path = pieces_to_path(N.natural_pieces(digit, form, np.random.default_rng(7)))
+        step = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        assert np.all(np.isfinite(path)) and step.max() < 0.01  # continuous: no jump between pieces
+        assert 0.5 < np.ptp(path[:, 1]) < 1.6  # about a digit's height
+    forms = [N.natural_path(digit, np.random.default_rng([1, i]))[1] for i in range(200)]
+    assert set(forms) == set(N.FORMS[digit])
+
+
+def test_alternative_forms_differ_where_they_should():
+    u = np.random.default_rng
+    one = {f: pieces_to_path(N.natural_pieces(1, f, u(0))) for f in N.FORMS[1]}
+    assert np.ptp(one["stem"][:, 0]) < 0.15 < np.ptp(one["flag-base"][:, 0])  # the base widens the 1
+    four = {f: pieces_to_path(N.natural_pieces(4, f, u(0))) for f in N.FORMS[4]}
+    assert np.linalg.norm(four["closed"][0] - four["closed"][-1]) > 0.8  # starts at the top, ends at the foot
+    nine = {f: pieces_to_path(N.natural_pieces(9, f, u(0))) for f in ("cusp", "smooth")}
+    turn = {f: np.sign(np.diff(np.unwrap(np.arctan2(*np.diff(p[:40], axis=0).T[::-1])))[:20].sum())
+            for f, p in nine.items()}
+    assert turn["cusp"] == -turn["smooth"] != 0  # the loops turn opposite ways
+
+
+def test_trajectories_lie_on_the_ink(data):
+    ink = np.array([along(data.images[j], data.trajectories[j]).mean() for j in range(len(data))])
+    assert ink.min() > 0.6 and np.median(ink) > 0.85
+
+
+def test_images_are_normalised_like_mnist(data):
+    box = []
+    for img in data.images:
+        ys, xs = np.nonzero(img > 0.5)
+        box.append(max(np.ptp(xs), np.ptp(ys)) + 1)
+    assert abs(np.median(box) - 20 / 28 * 40) < 1.5  # the digit's box fills 20 / 28 of the image
+    shift = np.array([np.linalg.norm(N.centre_of_mass_shift(img)) for img in data.images])
+    assert np.median(shift) < 0.8 and shift.max() < 2.5  # centred by centre of mass
+
+
+def test_the_pen_starts_and_ends_at_rest_and_slows_in_curves(data):
+    for traj in data.trajectories[:50]:
+        v = np.linalg.norm(np.diff(traj, axis=0), axis=1) / data.dt
+        assert v[0] < 0.01 * v.max() and v[-1] < 0.01 * v.max()
+    # the two-thirds power law: along a line, a 4 px arc and a line, the pen's pseudo-time runs
+    # (kappa + floor)^(1/3) faster per px on the arc: ((1/4 + 0.05) / 0.05)^(1/3) = 1.82
+    path = pieces_to_path([("line", (1.0, 0.0)), ("arc", 0.1, 0.1, -90.0, 180.0), ("line", (-1.0, 0.0))]) * 40
+    s, tau, path = N.power_law_arc(path)
+    rate = np.diff(tau) / np.diff(s)
+    mid = (path[1:] + path[:-1]) / 2
+    on_line, on_arc = rate[(mid[:, 0] > 5) & (mid[:, 0] < 35)], rate[mid[:, 0] > 41]
+    assert np.median(on_arc) / np.median(on_line) == pytest.approx(6 ** (1 / 3), rel=0.1)
+
+
+def test_dmp_fits_stay_within_about_a_pixel(data):
+    assert np.median(data.dmp_error) < 0.4 and data.dmp_error.max() < 1.5
+
+
+def test_same_seed_same_file_and_the_s_mnist_family_is_unchanged(tmp_path, data):
+    again = generate_digits(DigitSettings(style="natural", n_per_digit=30, seed=3))
+    a, b = data.save(tmp_path / "a.npz"), again.save(tmp_path / "b.npz")
+    assert a.read_bytes() == b.read_bytes()
+    s = DigitSettings()
+    assert s.style == "s-mnist"
+    img, traj = _sample(s, 3, 5)
+    assert float(img.sum()) == pytest.approx(float(_sample(DigitSettings(style="s-mnist"), 3, 5)[0].sum()))
+    with pytest.raises(ValueError, match="unknown style"):
+        DigitSettings(style="cursive")
+
+
+@pytest.mark.parametrize("variant", ["awgn-9.5", "mb", "gray", "vts"])
+def test_every_variant_applies_to_the_natural_family(variant):
+    clean = _sample(DigitSettings(style="natural"), 6, 11)
+    other = _sample(DigitSettings.for_variant(variant, style="natural"), 6, 11)
+    if variant == "vts":
+        assert np.allclose(other[0], clean[0]) and not np.allclose(other[1], clean[1])
+    else:
+        assert not np.allclose(other[0], clean[0]) and np.allclose(other[1], clean[1])
