@@ -6,6 +6,7 @@ import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 import dmptools
@@ -115,14 +116,20 @@ def _sample(settings: DigitSettings, label: int, index: int):
 
 
 def _natural_sample(s: DigitSettings, label: int, shape_rng, pen_rng, ink: float, paper: float):
-    """The ``natural`` family's path (in pixels) and image: MNIST's pen and normalisation. The pen
-    has its own generator, so every variant of a seed draws the same trajectories."""
-    k = s.image_size / 40
-    width = pen_rng.uniform(2.2, 4.6) * k
-    blur = pen_rng.uniform(0.4, 0.8) * k
-    gain = pen_rng.uniform(1.1, 1.5)  # a saturated core, like MNIST's scans
-    path = N.mnist_frame(N.natural_path(label, shape_rng)[0], s.image_size, width)
-    img = np.clip(gain * R.render(path, s.image_size, width, blur), 0.0, 1.0)
+    """The ``natural`` family's path (in pixels) and image, made the way MNIST's are: drawn with a
+    pen of MNIST's width into 28 x 28 (box 20 x 20, centre of mass at the centre), then brought to
+    the image size with bilinear interpolation, as ``gen-data amnist`` brings the real digits. The
+    pen has its own generator, so every variant of a seed draws the same trajectories."""
+    src = N.MNIST_SIZE
+    fine = pen_rng.random() < N.PEN["fine_share"]
+    width = pen_rng.uniform(*N.PEN["fine_width" if fine else "width"])
+    blur, gain = pen_rng.uniform(*N.PEN["blur"]), pen_rng.uniform(*N.PEN["gain"])
+    box = pen_rng.uniform(*N.PEN["fine_box"]) if fine else 1.0
+    path = N.mnist_frame(N.natural_path(label, shape_rng)[0], src, width, box)
+    img = np.clip(gain * R.render(path, src, width, blur), 0.0, 1.0)
+    if s.image_size != src:
+        img = cv2.resize(img, (s.image_size, s.image_size), interpolation=cv2.INTER_LINEAR)
+        path = (path + 0.5) * (s.image_size / src) - 0.5  # pixel centres, as cv2.resize maps them
     return path, (paper + (ink - paper) * img).astype(np.float32)
 
 

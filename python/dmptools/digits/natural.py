@@ -10,10 +10,10 @@ curves of fixed height, the quintic pen schedule. This family adds what real wri
   leftwards);
 * **writer traits**: slant, width-to-height ratio, baseline tilt, and a smooth random deformation
   of the whole path;
-* **style**: MNIST's pen (2.2-4.6 px at 40 px, a saturated core with anti-aliased edges) and MNIST's
-  normalisation: the digit's bounding box scaled to 20 x 20 of 28 x 28 (28.6 px of 40) and its
-  centre of mass put at the image centre (that of the pen path: the rendered ink's is within 0.5 px,
-  median, of the centre);
+* **style**: MNIST's pen (1.3-2.8 px at 28 px, a saturated core with anti-aliased edges) and MNIST's
+  normalisation: drawn into 28 x 28 with the digit's bounding box scaled to 20 x 20 and its centre
+  of mass at the centre (that of the pen path: the rendered ink's is within about half a pixel),
+  then resized to the image size bilinearly, as the a-MNIST import resizes the real digits;
 * **timing**: the pen slows down in curves by the two-thirds power law (speed proportional to
   curvature^(-1/3)) and starts and ends at rest (the quintic schedule applied to the curvature-
   warped arc length).
@@ -41,6 +41,15 @@ FORMS: dict[int, dict[str, float]] = {
     9: {"cusp": 0.55, "smooth": 0.25, "open": 0.2},
 }
 
+MNIST_SIZE = 28      # MNIST's images
+# The pen, in px of the 28 px image: stroke width, Gaussian blur, and a gain that saturates the core
+PEN = {"width": (1.3, 2.8), "blur": (0.25, 0.55), "gain": (1.1, 1.5),
+       # a share of writers with a fine pen who write smaller (s-MNIST's look is among them)
+       "fine_share": 0.25, "fine_width": (0.8, 1.4), "fine_box": (0.75, 1.0)}
+# Writer traits: slant (x shift per unit of height, top to the right), width-to-height ratio,
+# baseline tilt (degrees), and the amplitude of the smooth deformation (of the digit's height)
+TRAITS = {"slant": (-0.1, 0.5), "aspect": (0.65, 1.3), "tilt": (-10.0, 10.0), "deform": 0.15, "waves": 5,
+          "wavenumber": 2.0}
 MNIST_BOX = 20 / 28  # MNIST: the digit's bounding box scaled to 20 px of the 28 px image
 
 
@@ -78,11 +87,11 @@ def natural_pieces(digit: int, form: str, rng: np.random.Generator) -> list[tupl
             pieces.append(("arc", r, r * u(0.8, 1.2), u(20.0, 50.0), u(215.0, 245.0)))
         return pieces + [("line", (u(0.45, 0.75), u(-0.05, 0.03)))]
     if digit == 3:
-        lower = ("arc", u(0.28, 0.38), u(0.24, 0.32), -100.0, u(230.0, 265.0))
+        lower = ("arc", u(0.28, 0.42), u(0.25, 0.34), u(-125.0, -95.0), u(230.0, 290.0))
         if form == "flat-top":  # a bar to the right, a diagonal back to the middle, the lower bowl
             w = u(0.4, 0.6)
             return [("line", (w, u(-0.03, 0.03))), ("line", (-u(0.25, 0.45), u(0.3, 0.42))), lower]
-        return [("arc", u(0.24, 0.34), u(0.18, 0.26), u(195.0, 220.0), u(210.0, 245.0)), lower]
+        return [("arc", u(0.22, 0.34), u(0.16, 0.25), u(185.0, 230.0), u(230.0, 290.0)), lower]
     if digit == 4:
         if form == "open":  # down, the bar to the right, up to the top of the stem, down the stem
             down, bar, up = u(0.45, 0.65), u(0.45, 0.7), u(0.5, 0.7)
@@ -95,8 +104,8 @@ def natural_pieces(digit: int, form: str, rng: np.random.Generator) -> list[tupl
                 ("line", (-u(0.0, 0.1), 1.0))]
     if digit == 5:  # the bar leftwards, a short stem down, a clockwise bowl
         bowl_sweep = u(225.0, 280.0) if form == "round" else u(180.0, 225.0)
-        return [("line", (-u(0.2, 0.55), u(-0.08, 0.06))), ("line", (-u(-0.06, 0.14), u(0.22, 0.45))),
-                ("arc", u(0.24, 0.42), u(0.2, 0.34), u(-165.0, -115.0), bowl_sweep)]
+        return [("line", (-u(0.35, 0.7), u(-0.08, 0.06))), ("line", (-u(0.04, 0.2), u(0.22, 0.42))),
+                ("arc", u(0.18, 0.32), u(0.16, 0.27), u(-165.0, -115.0), bowl_sweep)]
     if digit == 6:
         loop = -u(330.0, 360.0) if form == "closed" else -u(260.0, 310.0)
         return [("arc", u(0.32, 0.48), u(0.5, 0.65), u(-75.0, -45.0), -u(165.0, 205.0)),
@@ -132,9 +141,9 @@ def natural_pieces(digit: int, form: str, rng: np.random.Generator) -> list[tupl
 
 def writer_transform(path: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Slant (top to the right for positive), width-to-height ratio and baseline tilt of one writer."""
-    slant = rng.uniform(-0.15, 0.45)   # MNIST writers mostly lean right
-    aspect = rng.uniform(0.65, 1.3)
-    tilt = np.deg2rad(rng.uniform(-10.0, 10.0))
+    slant = rng.uniform(*TRAITS["slant"])  # MNIST writers mostly lean right
+    aspect = rng.uniform(*TRAITS["aspect"])
+    tilt = np.deg2rad(rng.uniform(*TRAITS["tilt"]))
     c = path.mean(0)
     p = path - c
     p = np.stack([aspect * p[:, 0] - slant * p[:, 1], p[:, 1]], -1)
@@ -142,14 +151,16 @@ def writer_transform(path: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return p @ rot.T + c
 
 
-def deform(path: np.ndarray, rng: np.random.Generator, amplitude: float = 0.04) -> np.ndarray:
-    """A smooth random displacement field (three low-frequency waves, ``amplitude`` of the
-    digit's height each) applied to the path: no two writers draw the same bowl."""
+def deform(path: np.ndarray, rng: np.random.Generator, amplitude: float | None = None) -> np.ndarray:
+    """A smooth random displacement field (TRAITS["waves"] low-frequency waves, ``amplitude`` of the
+    digit's height each, default TRAITS["deform"]) applied to the path: no two writers draw the
+    same bowl."""
+    amplitude = TRAITS["deform"] if amplitude is None else amplitude
     h = np.ptp(path[:, 1]) + 1e-9
     q = (path - path.mean(0)) / h
     out = path.copy()
-    for _ in range(3):
-        k = rng.normal(0.0, 2.5, 2)
+    for _ in range(TRAITS["waves"]):
+        k = rng.normal(0.0, TRAITS["wavenumber"], 2)  # per digit height: bends, not wiggles
         phase = rng.uniform(0, 2 * np.pi)
         direction = rng.normal(0.0, 1.0, 2)
         direction /= np.linalg.norm(direction) + 1e-12
@@ -162,16 +173,18 @@ def natural_path(digit: int, rng: np.random.Generator, corner_radius: float = 0.
     form = choose_form(digit, rng)
     path = pieces_to_path(natural_pieces(digit, form, rng))
     path = deform(writer_transform(path, rng), rng)
-    scale = np.ptp(path[:, 1]) + 1e-9
-    return smooth_corners(path / scale, corner_radius), form
+    w, h = np.ptp(path, axis=0) + 1e-9
+    if w > 1.1 * h:  # a digit is not a dash: squeeze what the traits made too wide
+        path = path * np.array([1.1 * h / w, 1.0])
+    return smooth_corners(path / h, corner_radius), form
 
 
-def mnist_frame(path: np.ndarray, image_size: int, width: float) -> np.ndarray:
+def mnist_frame(path: np.ndarray, image_size: int, width: float, box_scale: float = 1.0) -> np.ndarray:
     """The path as MNIST normalises a digit: scaled (aspect kept) so that its inked bounding box,
     ``width`` px of pen included, fills 20/28 of the image, and moved so that the centre of mass
     of its ink (a pen of constant width: the arc-length centroid) sits at the image centre."""
-    box = MNIST_BOX * image_size
-    scale = (box - width - 1.0) / max(float(np.ptp(path, axis=0).max()), 1e-9)  # 1 px: the blurred rim
+    box = MNIST_BOX * image_size * box_scale
+    scale = (box - width - 0.7) / max(float(np.ptp(path, axis=0).max()), 1e-9)  # 0.7 px: the blurred rim
     step = np.linalg.norm(np.diff(path, axis=0), axis=1)
     mid = (path[1:] + path[:-1]) / 2
     centroid = (mid * step[:, None]).sum(0) / max(step.sum(), 1e-12)

@@ -47,3 +47,16 @@ def write_preview(data: DigitDataset, path: str | os.PathLike, per_digit: int = 
     with atomic_file(path) as f:
         f.write(buf.tobytes())
     return path
+
+
+def comparison_grid(real: dict[int, np.ndarray], generated: dict[int, np.ndarray], scale: int = 3) -> np.ndarray:
+    """Grey uint8 image: for each digit a row of real images above a row of generated ones,
+    e.g. a-MNIST 3s and 5s beside the natural family's (docs/datasets.md)."""
+    rows = []
+    for d in real:
+        for images in (real[d], generated[d]):
+            row = np.concatenate([np.clip(im, 0, 1) for im in images], axis=1)
+            rows.append(cv2.resize((row * 255).astype(np.uint8), None, fx=scale, fy=scale,
+                                   interpolation=cv2.INTER_NEAREST))
+        rows.append(np.full((scale * 2, rows[-1].shape[1]), 90, np.uint8))
+    return np.concatenate(rows[:-1], axis=0)

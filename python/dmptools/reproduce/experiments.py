@@ -24,17 +24,18 @@ _CH3 = {"per_metre": 48, "ae_epochs": 500, "gpr": (10, 7), "rl": (15, 100), "aug
 SCALES: dict[str, dict] = {
     "test": {"per_digit": 12, "epochs": 2, "pretrain": 1, "patience": 60, "nets": ("cimednet",), "legible": False,
              "noise_per_digit": 3, "per_digit_0689": 10, "bg_per_digit": 6, "bg_per_digit_0689": 10, "bg_epochs": 2,
-             "cimednet_sizes": (60,), "eval_sizes": (60, 120),
+             "cimednet_sizes": (60,), "eval_sizes": (60, 120), "transfer_per_digit": 20,
              "per_metre": 4, "ae_epochs": 5, "gpr": (4, 3), "rl": (1, 3), "augment": (1, 3)},
     "demo": {"per_digit": 500, "epochs": 100, "pretrain": 50, "patience": 60, "nets": ("cimednet",), "legible": True,
              **_CH3},
     "reduced": {"per_digit": 1000, "epochs": 100, "pretrain": 50, "patience": 60, "nets": ("imednet", "cimednet"),
                 "legible": True, "amnist_column": True, "noise_per_digit": 300, "per_digit_0689": 1000, "bg_per_digit": 500,
-                "bg_per_digit_0689": 1000, "bg_epochs": 40, "cimednet_sizes": (60, 80), "eval_sizes": SIZES, **_CH3},
+                "bg_per_digit_0689": 1000, "bg_epochs": 40, "cimednet_sizes": (60, 80), "eval_sizes": SIZES,
+                "transfer_per_digit": 2000, **_CH3},
     "full": {"per_digit": 2000, "epochs": 1000, "pretrain": 100, "patience": 60, "nets": ("imednet", "cimednet"),
              "legible": True, "amnist_column": True, "noise_per_digit": 300, "per_digit_0689": 5000, "bg_per_digit": 2000,
              "bg_per_digit_0689": 5000, "bg_epochs": 1000, "cimednet_sizes": (60, 80, 120), "eval_sizes": SIZES,
-             **_CH3},
+             "transfer_per_digit": 2000, **_CH3},
 }
 PUBLIC_SCALES = ("demo", "reduced", "full")  # "test" is for the test suite only
 
@@ -192,6 +193,44 @@ def amnist_report(res: dict, sc: dict, ctx: dict) -> Section:
     lines += ["", "Real images with the person's trajectory (blue) and the predicted one (red):", "",
               "![a-MNIST overlay](steps/eval-amnist/overlay.png)"]
     return Section("\n".join(lines), None, "not in the dissertation")
+
+
+def natural_steps(sc: dict, ctx: dict) -> list[Step]:
+    """Issue 10's experiment: the natural family against the s-MNIST family on real handwriting."""
+    net = sc["nets"][-1]
+    steps = [*amnist_steps(sc, ctx), _digits("natural", "s-mnist", style="natural", n_per_digit=sc["per_digit"]),
+             _train(f"train-{net}-trajectory-natural", "natural", sc, net, "trajectory"),
+             _evaluate("eval-amnist-natural", f"train-{net}-trajectory-natural", "@amnist/data.npz", sc)]
+    for style in ("s-mnist", "natural"):
+        steps.append(Step(f"classifier-transfer-{style}", "classifier-transfer", {
+            "style": style, "amnist": str(ctx["amnist"]), "n_per_digit": sc["transfer_per_digit"], "seed": 0},
+            cost=0.5 * sc["transfer_per_digit"] / 200))
+    return steps
+
+
+def natural_report(res: dict, sc: dict, ctx: dict) -> Section:
+    c = {s: res[f"classifier-transfer-{s}"] for s in ("s-mnist", "natural")}
+    lines = ["The digit classifier (2.4.2; 5 epochs, SGD lr 0.05, momentum 0.9) trained on "
+             f"{c['natural']['train_images']:,} generated digits of each family, read on the real a-MNIST 3s and 5s "
+             "(the digits a generator may be tuned on) and on generated s-MNIST test digits:", "",
+             "| trained on | a-MNIST 3 | a-MNIST 5 | a-MNIST 3 and 5 | s-MNIST test |", "|---|---|---|---|---|"]
+    for style, v in c.items():
+        lines.append(f"| {style} | {100 * v['amnist_3']:.1f} % | {100 * v['amnist_5']:.1f} % | "
+                     f"{100 * v['amnist_3_5']:.1f} % | {100 * v['smnist_test']:.1f} % |")
+    e = {"s-mnist": res["eval-amnist"], "natural": res["eval-amnist-natural"]}
+    net = NET_TITLES[sc["nets"][-1]]
+    lines += ["", f"{net} trained with the trajectory loss on each family, writing the held-out real a-MNIST digits "
+              "(0, 1, 2, 4, 6, 7, 8, 9; measured once, never used for training or tuning):", "",
+              "| trained on | DTW error, px | legible (predicted) |", "|---|---|---|"]
+    for style, v in e.items():
+        o = v["errors"]["overall"]
+        lines.append(f"| {style} | {_pm(o['mean'], o['std'])} | {_share(v.get('legibility'))} |")
+    lines += ["", "Real images, the person's trajectory (blue) and the natural-trained prediction (red):", "",
+              "![natural-trained on a-MNIST](steps/eval-amnist-natural/overlay.png)"]
+    held = (c["natural"]["amnist_3_5"] >= 0.95 and
+            e["natural"]["errors"]["overall"]["mean"] < e["s-mnist"]["errors"]["overall"]["mean"])
+    return Section("\n".join(lines), held, "natural-trained: >= 95 % of real 3s and 5s read correctly, and real "
+                   "digits written closer than s-MNIST-trained (issue 10's target)")
 
 
 # Table 2.1: networks trained on noiseless s-MNIST with the parameter loss (2.35), tested on five
@@ -518,6 +557,8 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
                table_2_5_steps, table_2_5_report),
     Experiment("amnist-transfer", "Real handwriting: an s-MNIST-trained network on held-out a-MNIST digits",
                ("demo", "reduced", "full"), amnist_steps, amnist_report, needs="amnist"),
+    Experiment("natural-transfer", "Natural-handwriting digits: training that transfers to real handwriting",
+               ("reduced", "full", "test"), natural_steps, natural_report, needs="amnist"),
     Experiment("table-3.1", "Table 3.1: reproduction errors of the latent spaces", ALL, table_3_1_steps,
                table_3_1_report),
     Experiment("table-3.2", "Table 3.2: GPR throwing errors in the three spaces", ALL, table_3_2_steps,

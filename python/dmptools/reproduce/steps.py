@@ -41,6 +41,13 @@ def classifier(cfg: dict, out: Path) -> dict:
     return {"image_size": cfg["image_size"]}
 
 
+def classifier_transfer(cfg: dict, out: Path) -> dict:
+    """The digit classifier trained on generated digits of one style, on real a-MNIST 3s and 5s."""
+    from dmptools.evaluation.transfer import classifier_transfer as measure
+
+    return measure(cfg["style"], cfg["amnist"], seed=cfg.get("seed", 0), n_per_digit=cfg["n_per_digit"])
+
+
 def train(cfg: dict, out: Path) -> dict:
     """A training run (``dmptools train``) into ``out/run``."""
     from dmptools.training.config import TrainConfig
@@ -111,7 +118,8 @@ def throwing_augment(cfg: dict, out: Path) -> dict:
 
 
 KINDS: dict[str, Callable[[dict, Path], dict]] = {
-    "digits": digits, "amnist": amnist, "classifier": classifier, "train": train, "evaluate": evaluate,
+    "digits": digits, "amnist": amnist, "classifier": classifier, "classifier-transfer": classifier_transfer,
+    "train": train, "evaluate": evaluate,
     "compare": compare, "throwing-data": throwing_data, "throwing-latent": throwing_latent,
     "throwing-gpr": throwing_gpr, "throwing-rl": throwing_rl, "throwing-augment": throwing_augment,
 }

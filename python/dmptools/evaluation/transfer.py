@@ -1,0 +1,52 @@
+"""Does synthetic training transfer to real handwriting? The digit classifier of section 2.4.2
+trained on generated digits, measured on real a-MNIST images of digits 3 and 5.
+
+Only digits 3 and 5 are read: they are the dissertation's a-MNIST training digits, on which a
+generator may be tuned. The other eight a-MNIST digits are a held-out test that this check never
+looks at (docs/datasets.md).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from dmptools.digits.amnist import SOURCE_SIZE, TRAIN_DIGITS
+from dmptools.digits.generate import DigitSettings, generate_digits
+from dmptools.nets.classifier import accuracy, train_classifier
+
+PROTOCOL = {"n_per_digit": 2000, "epochs": 5, "lr": 0.05, "momentum": 0.9}  # 14,000 training images
+
+
+def amnist_train_digit_images(source: str | os.PathLike, image_size: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """The real images of digits 3 and 5 (originals, no augmentation), resized as ``gen-data amnist`` does."""
+    with np.load(Path(source) / "images.npz", allow_pickle=False) as z:
+        labels, images = z["labels"], z["images"]
+    if images.shape[1:] != (SOURCE_SIZE, SOURCE_SIZE):
+        raise ValueError(f"a-MNIST images must be {SOURCE_SIZE}x{SOURCE_SIZE}, got {images.shape[1:]}")
+    keep = np.isin(labels, TRAIN_DIGITS)
+    x = np.stack([cv2.resize(a.astype(np.float32) / 255.0, (image_size, image_size), interpolation=cv2.INTER_LINEAR)
+                  for a in images[keep]])
+    return x, labels[keep].astype(np.int64)
+
+
+def classifier_transfer(style: str, amnist: str | os.PathLike, seed: int = 0, n_per_digit: int = PROTOCOL["n_per_digit"],
+                        image_size: int = 40) -> dict:
+    """Trains the classifier on the train split of generated ``style`` digits and returns its
+    accuracy on the real a-MNIST 3s and 5s and on generated s-MNIST test digits."""
+    train = generate_digits(DigitSettings(style=style, n_per_digit=n_per_digit, image_size=image_size, seed=seed))
+    idx = train.indices("train")
+    clf = train_classifier(train.images[idx], train.labels[idx], epochs=PROTOCOL["epochs"], lr=PROTOCOL["lr"],
+                           momentum=PROTOCOL["momentum"], seed=seed)
+    real, real_labels = amnist_train_digit_images(amnist, image_size)
+    smnist = generate_digits(DigitSettings(n_per_digit=200, image_size=image_size, seed=seed + 1))
+    t = smnist.indices("test")
+    out = {"style": style, "seed": seed, "train_images": int(len(idx)),
+           "amnist_3_5": accuracy(clf, real, real_labels),
+           "smnist_test": accuracy(clf, smnist.images[t], smnist.labels[t])}
+    for d in TRAIN_DIGITS:
+        out[f"amnist_{d}"] = accuracy(clf, real[real_labels == d], real_labels[real_labels == d])
+    return out
