@@ -42,15 +42,16 @@ FORMS: dict[int, dict[str, float]] = {
 }
 
 MNIST_SIZE = 28      # MNIST's images
+MNIST_BOX = 20 / 28  # MNIST: the digit's bounding box scaled to 20 px of the 28 px image
 # The pen, in px of the 28 px image: stroke width, Gaussian blur, and a gain that saturates the core
 PEN = {"width": (1.3, 2.8), "blur": (0.25, 0.55), "gain": (1.1, 1.5),
        # a share of writers with a fine pen who write smaller (s-MNIST's look is among them)
        "fine_share": 0.25, "fine_width": (0.8, 1.4), "fine_box": (0.75, 1.0)}
 # Writer traits: slant (x shift per unit of height, top to the right), width-to-height ratio,
-# baseline tilt (degrees), and the amplitude of the smooth deformation (of the digit's height)
+# baseline tilt (degrees), and the smooth deformation: amplitude (of the digit's height), number
+# of waves, wavenumber (per digit height). Tuned on a-MNIST's 3s and 5s only (docs/datasets.md).
 TRAITS = {"slant": (-0.1, 0.5), "aspect": (0.65, 1.3), "tilt": (-10.0, 10.0), "deform": 0.15, "waves": 5,
           "wavenumber": 2.0}
-MNIST_BOX = 20 / 28  # MNIST: the digit's bounding box scaled to 20 px of the 28 px image
 
 
 def choose_form(digit: int, rng: np.random.Generator) -> str:
@@ -204,10 +205,9 @@ def centre_of_mass_shift(image: np.ndarray) -> np.ndarray:
 
 def power_law_arc(path: np.ndarray, beta: float = 1 / 3, floor: float = 0.05
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(arc length, pseudo-time in [0, 1], the path without repeated points) of a dense path; the
-    pseudo-time grows like
-    ds / v with v = (kappa + floor)^-beta: the two-thirds power law (speed ~ curvature^(-1/3)),
-    ``floor`` (1 / px) keeping straight lines finite."""
+    """(arc length, pseudo-time in [0, 1], the path without repeated points) of a dense path. The
+    pseudo-time grows by ds / v with v = (kappa + floor)^-beta: the two-thirds power law (speed ~
+    curvature^(-1/3)), ``floor`` (1 / px) keeping straight lines finite."""
     d = np.diff(path, axis=0)
     step = np.linalg.norm(d, axis=1)
     keep = np.concatenate([[True], step > 1e-9])
