@@ -35,7 +35,7 @@ def digits(
                                    help="Paste onto SxS textured backgrounds (e.g. 80; 0 = none, 2.5.1.3)."),
     only_split: str = typer.Option(None, "--only-split", help="Keep only the train, val or test samples "
                                    "(e.g. test sets on 360 or 680 px backgrounds)."),
-    seed: int = typer.Option(0, "--seed", help="Random seed: the same seed gives the same file."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Random seed: the same seed gives the same file."),
     preview: Path = typer.Option(None, "--preview", help="Also write a PNG grid of samples with trajectories."),
 ) -> None:
     """Synthetic digits with pen trajectories and fitted DMPs / normalized AL-DMPs."""
@@ -63,7 +63,7 @@ def amnist(
     source: Path = typer.Option(Path("../shared/data/amnist"), "--source", help="The a-MNIST folder (read only)."),
     image_size: int = typer.Option(40, "--image-size", min=16, help="Image size in px."),
     copies: int = typer.Option(10, "--copies", min=1, help="Samples per training image (original + affine copies)."),
-    seed: int = typer.Option(0, "--seed", help="Random seed of the augmentation and splits."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Random seed of the augmentation and splits."),
     preview: Path = typer.Option(None, "--preview", help="Also write a PNG grid of samples with trajectories."),
 ) -> None:
     """Import a-MNIST: digits 3 and 5 for training (augmented), the others as a held-out test set."""
@@ -86,7 +86,7 @@ def amnist(
 def throwing(
     out: Path = typer.Option(..., "--out", help="Dataset file to write (.npz); written atomically."),
     per_metre: int = typer.Option(48, "--per-metre", min=1, help="Targets per metre in distance and height (3.4.1)."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the train / validation / test split."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the train / validation / test split."),
     preview: Path = typer.Option(None, "--preview", help="Also write a PNG like Fig. 3.4 / 3.5."),
 ) -> None:
     """Kinematic ball throws at a grid of targets (3.4.1), each encoded as a 67-parameter DMP."""

@@ -28,7 +28,7 @@ def latent(
     out: Path = typer.Option(..., "--out", help="Folder for latent.md/json/csv/png and the fitted spaces."),
     epochs: int = typer.Option(500, "--epochs", min=1, help="Maximum autoencoder epochs."),
     patience: int = typer.Option(50, "--patience", min=1, help="Stop when validation stalls this long."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the autoencoders' initialisation and shuffling."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the autoencoders' initialisation and shuffling."),
 ) -> None:
     """Autoencoder (tanh and linear) and PCA latent spaces; Table 3.1 and Fig. 3.7."""
     from dmptools.throwing.experiments import NAMES, latent_experiment
@@ -45,7 +45,7 @@ def latent(
 def gpr(
     latent: Path = typer.Option(..., "--latent", help="Folder written by `dmptools throw-rl latent`."),
     out: Path = typer.Option(..., "--out", help="Folder for gpr.md/json/csv/png."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the GPR optimiser restarts."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the GPR optimiser restarts."),
 ) -> None:
     """GPR from target to parameters in the DMP, AE and PCA spaces; Table 3.2 and Fig. 3.13."""
     from dmptools.throwing.experiments import GPR_NAMES, gpr_table_experiment

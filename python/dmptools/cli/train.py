@@ -33,7 +33,7 @@ def train(
                                         help="AL-DMP head: leave out samples whose stored fit error exceeds this (px)."),
     parameter_space: str = typer.Option("standardised", "--parameter-space",
                                         help="Parameter loss on standardised (default) or raw values."),
-    seed: int = typer.Option(0, "--seed", help="Random seed: the same seed gives the same run."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Random seed: the same seed gives the same run."),
     device: str = typer.Option("auto", "--device", help="auto (CUDA when present), cpu or cuda[:N]."),
     threads: int = typer.Option(0, "--threads", min=0, help="CPU threads (0: torch's default)."),
 ) -> None:
