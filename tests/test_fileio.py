@@ -11,6 +11,11 @@ from dmptools.cli import app
 from dmptools.fileio import atomic_file
 
 
+def _text(output: str) -> str:
+    """Typer's error box as plain words (it wraps long messages)."""
+    return " ".join(output.replace("│", " ").split())
+
+
 @pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
 def test_written_files_honour_the_umask(tmp_path, umask, mode):
     old = os.umask(umask)
@@ -40,3 +45,28 @@ def test_a_negative_seed_is_a_clear_error(tmp_path, command):
     r = CliRunner().invoke(app, [*command, "--seed", "-1", "--out", str(tmp_path / "x.npz")])
     assert r.exit_code == 2 and "--seed" in r.output and "Traceback" not in r.output
     assert not (tmp_path / "x.npz").exists()
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda d: d / "sub", "is a directory"),
+    (lambda d: d / "link.npz", "is a symlink"),
+    (lambda d: "", "is a directory"),  # an empty --out is the current folder
+    (lambda d: d / "ro" / "x.npz", "not writable"),
+])
+def test_bad_destinations_are_refused_before_the_work(tmp_path, make, message):
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "target.npz").write_bytes(b"keep")
+    (tmp_path / "link.npz").symlink_to(tmp_path / "target.npz")
+    (tmp_path / "ro").mkdir()
+    (tmp_path / "ro").chmod(0o500)
+    if os.geteuid() == 0 and message == "not writable":
+        pytest.skip("root writes anywhere")
+    r = CliRunner().invoke(app, ["gen-data", "digits", "--n-per-digit", "1", "--out", str(make(tmp_path))])
+    assert r.exit_code == 2 and message in _text(r.output) and "Traceback" not in r.output
+    assert (tmp_path / "target.npz").read_bytes() == b"keep" and (tmp_path / "link.npz").is_symlink()
+
+
+def test_a_preview_must_be_png(tmp_path):
+    r = CliRunner().invoke(app, ["gen-data", "digits", "--n-per-digit", "1", "--out", str(tmp_path / "d.npz"),
+                                 "--preview", str(tmp_path / "p.jpg")])
+    assert r.exit_code == 2 and "give a .png path" in _text(r.output) and not (tmp_path / "d.npz").exists()

@@ -17,12 +17,26 @@ def _umask() -> int:
     return mask
 
 
+def writable_file(path: str | os.PathLike, error: type[Exception] = ValueError) -> Path:
+    """Checks, before any work, that ``path`` can be written as a regular file: not empty, not a
+    folder, not a symlink or device (which a rename would replace), in a folder that exists or can
+    be created and is writable. Raises ``error`` with a one-line reason."""
+    if str(path) == "":
+        raise error("the output path is empty")
+    path = Path(path)
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        kind = "a symlink" if path.is_symlink() else "a directory" if path.is_dir() else "not a regular file"
+        raise error(f"{path} is {kind}: give the path of a regular file")
+    writable_dir(path.parent, error)
+    return path
+
+
 @contextmanager
 def atomic_file(path: str | os.PathLike) -> Iterator[BinaryIO]:
     """Yields a binary file in ``path``'s folder; on success it is flushed, synced and renamed
-    over ``path``, on any error it is removed."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    over ``path``, on any error it is removed. ``path`` must be a regular file or new
+    (writable_file)."""
+    path = writable_file(path, OSError)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; a written file gets what open() gives

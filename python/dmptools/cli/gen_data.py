@@ -12,6 +12,17 @@ app = typer.Typer(help="Generate datasets: synthetic digits (s-MNIST and variant
                   no_args_is_help=True)
 
 
+def _outputs(out: Path, preview: Path | None) -> None:
+    """The destinations, checked before the work: one-line errors instead of a traceback after it."""
+    from dmptools.fileio import writable_file
+
+    writable_file(out, typer.BadParameter)
+    if preview is not None:
+        if preview.suffix.lower() != ".png":
+            raise typer.BadParameter(f"--preview {preview}: previews are PNG images, give a .png path")
+        writable_file(preview, typer.BadParameter)
+
+
 def _digits(text: str) -> tuple[int, ...]:
     try:
         digits = tuple(sorted({int(d) for d in text.replace(" ", "").split(",") if d != ""}))
@@ -48,6 +59,7 @@ def digits(
                                              only_split=only_split, seed=seed)
     except ValueError as e:
         raise typer.BadParameter(str(e)) from e
+    _outputs(out, preview)
     total = len(settings.digits) * settings.n_per_digit
     with typer.progressbar(length=total, label=f"generating {total} samples") as bar:
         data = generate_digits(settings, progress=bar.update)
@@ -70,6 +82,7 @@ def amnist(
     from dmptools.digits.amnist import import_amnist
     from dmptools.digits.preview import write_preview
 
+    _outputs(out, preview)
     n_files = len(list((source / "trajectories").glob("image_*.json"))) if (source / "trajectories").is_dir() else 0
     try:
         with typer.progressbar(length=max(n_files, 1), label=f"importing {n_files} trajectories") as bar:
@@ -93,6 +106,7 @@ def throwing(
     from dmptools.throwing.dataset import generate_dataset
     from dmptools.throwing.figures import write_dataset_figure
 
+    _outputs(out, preview)
     with typer.progressbar(length=1, label="solving releases, timing and fitting throws") as bar:
         data = generate_dataset(per_metre=per_metre, seed=seed)
         bar.update(1)
