@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
+import pytest
 import torch
 
 from dmptools import ALDMP, DMP, ops
@@ -78,3 +81,21 @@ def test_pack_checks_shapes():
         spec.pack(np.zeros((2, 2, 25)), np.ones(3), np.zeros((2, 2)), np.zeros((2, 2)))
     with pytest.raises(ValueError, match=r"dy0 must have shape \(1, 2\)"):
         ALDMP().pack(np.zeros((1, 2, 25)), np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 3)))
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"dt": "0.01"}, "dt must be a positive number, got '0.01'"),
+    ({"dt": 0.0}, "dt must be positive and finite"),
+    ({"alpha_x": 0}, "alpha_x must be positive and finite"),
+    ({"alpha_z": float("nan")}, "alpha_z must be positive and finite"),
+    ({"beta_z": -1.0}, "beta_z must be positive and finite"),
+    ({"n_basis": 0}, "n_basis must be a positive integer"),
+    ({"n_dims": 2.5}, "n_dims must be a positive integer"),
+    ({"rbf_cutoff": True}, "rbf_cutoff must be a positive number"),
+])
+def test_bad_constants_get_messages_that_name_them(kwargs, message):
+    for spec in (DMP, ALDMP):
+        if "dt" in kwargs and spec is ALDMP:
+            continue
+        with pytest.raises(ValueError, match=re.escape(message)):
+            spec(**kwargs)

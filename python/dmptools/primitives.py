@@ -67,6 +67,14 @@ def _check_parts(spec, parts: dict) -> None:
             raise ValueError(f"{type(spec).__name__}.pack: {name} must have shape {shape}, got {np.shape(value)}")
 
 
+def _positive_number(name: str, value) -> None:
+    """A constant of a primitive: a real, finite, positive number (not a string or a bool)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a positive number, got {value!r} ({type(value).__name__})")
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be positive and finite, got {value}")
+
+
 @dataclass(frozen=True)
 class _Spec:
     """Fields shared by DMP and ALDMP. Constants are recorded with every dataset and checkpoint."""
@@ -83,6 +91,12 @@ class _Spec:
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731  (frozen dataclass)
+        for name in ("n_dims", "n_basis"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        for name in ("alpha_z", "alpha_x", "rbf_cutoff", *(("beta_z",) if self.beta_z is not None else ())):
+            _positive_number(name, getattr(self, name))
         if self.beta_z is None:
             set_("beta_z", self.alpha_z / 4.0)
         if self.centers is None:
@@ -156,8 +170,7 @@ class DMP(_Spec):
     fit_method: str = "forcing"  # "forcing" (the analogue of 2.26) or "trajectory" (minimises 2.36)
 
     def __post_init__(self):
-        if not (np.isfinite(self.dt) and self.dt > 0):
-            raise ValueError(f"dt must be positive and finite, got {self.dt}")
+        _positive_number("dt", self.dt)
         if self.fit_method not in ("forcing", "trajectory"):
             raise ValueError(f"fit_method must be 'forcing' or 'trajectory', got {self.fit_method!r}")
         super().__post_init__()
