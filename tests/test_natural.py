@@ -18,6 +18,14 @@ def data():
     return generate_digits(DigitSettings(style="natural", n_per_digit=30, seed=3))
 
 
+def centre_of_mass_shift(image):
+    """(dx, dy) that would move the image's intensity centre of mass to the image centre."""
+    w = np.clip(image, 0, None).astype(np.float64)
+    ys, xs = np.indices(w.shape)
+    c = (np.asarray(w.shape[::-1]) - 1) / 2
+    return c - np.array([(xs * w).sum(), (ys * w).sum()]) / w.sum()
+
+
 def along(img, traj):
     return cv2.remap(img, traj[:, 0].astype(np.float32)[None], traj[:, 1].astype(np.float32)[None], cv2.INTER_LINEAR)[0]
 
@@ -59,7 +67,7 @@ def test_images_are_normalised_like_mnist(data):
         ys, xs = np.nonzero(img > 0.5)
         box.append(max(np.ptp(xs), np.ptp(ys)) + 1)
     assert abs(np.median(box) - 20 / 28 * 40) < 1.5  # the digit's box fills 20 / 28 of the image
-    shift = np.array([np.linalg.norm(N.centre_of_mass_shift(img)) for img in data.images])
+    shift = np.array([np.linalg.norm(centre_of_mass_shift(img)) for img in data.images])
     assert np.median(shift) < 0.8 and shift.max() < 2.5  # centred by centre of mass
 
 
@@ -81,14 +89,11 @@ def test_dmp_fits_stay_within_about_a_pixel(data):
     assert np.median(data.dmp_error) < 0.4 and data.dmp_error.max() < 1.5
 
 
-def test_same_seed_same_file_and_the_s_mnist_family_is_unchanged(tmp_path, data):
+def test_same_seed_same_file_and_s_mnist_stays_the_default(tmp_path, data):
     again = generate_digits(DigitSettings(style="natural", n_per_digit=30, seed=3))
     a, b = data.save(tmp_path / "a.npz"), again.save(tmp_path / "b.npz")
     assert a.read_bytes() == b.read_bytes()
-    s = DigitSettings()
-    assert s.style == "s-mnist"
-    img, traj = _sample(s, 3, 5)
-    assert float(img.sum()) == pytest.approx(float(_sample(DigitSettings(style="s-mnist"), 3, 5)[0].sum()))
+    assert DigitSettings().style == "s-mnist"  # the dissertation's family stays the default
     with pytest.raises(ValueError, match="unknown style"):
         DigitSettings(style="cursive")
 

@@ -12,7 +12,7 @@ curves of fixed height, the quintic pen schedule. This family adds what real wri
   of the whole path;
 * **style**: MNIST's pen (1.3-2.8 px at 28 px, a saturated core with anti-aliased edges) and MNIST's
   normalisation: drawn into 28 x 28 with the digit's bounding box scaled to 20 x 20 and its centre
-  of mass at the centre (that of the pen path: the rendered ink's is within about half a pixel),
+  of mass at the centre (that of the pen path; the rendered ink's is within about half a pixel),
   then resized to the image size bilinearly, as the a-MNIST import resizes the real digits;
 * **timing**: the pen slows down in curves by the two-thirds power law (speed proportional to
   curvature^(-1/3)) and starts and ends at rest (the quintic schedule applied to the curvature-
@@ -190,17 +190,6 @@ def mnist_frame(path: np.ndarray, image_size: int, width: float, box_scale: floa
     mid = (path[1:] + path[:-1]) / 2
     centroid = (mid * step[:, None]).sum(0) / max(step.sum(), 1e-12)
     return (path - centroid) * scale + (image_size - 1) / 2
-
-
-def centre_of_mass_shift(image: np.ndarray) -> np.ndarray:
-    """(dx, dy) that would move the image's intensity centre of mass to the image centre."""
-    w = np.clip(image, 0, None).astype(np.float64)
-    total = w.sum()
-    if total <= 0:
-        return np.zeros(2)
-    ys, xs = np.indices(w.shape)
-    c = (np.asarray(w.shape[::-1]) - 1) / 2
-    return c - np.array([(xs * w).sum(), (ys * w).sum()]) / total
 
 
 def power_law_arc(path: np.ndarray, beta: float = 1 / 3, floor: float = 0.05

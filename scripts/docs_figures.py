@@ -1,0 +1,50 @@
+"""Makes the figures under docs/images from a demo reproduction and the a-MNIST folder:
+
+    dmptools reproduce --out results/demo
+    python scripts/docs_figures.py results/demo ../shared/data/amnist
+
+demo-overlay.png (two s-MNIST test digits per class from the demo's Table 2.2 overlay),
+amnist-transfer-smnist.png (two held-out a-MNIST digits per class from its a-MNIST overlay) and
+natural-vs-amnist.png (real a-MNIST 3s and 5s above generated natural ones).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from dmptools.digits import DigitSettings, generate_digits
+from dmptools.digits.preview import comparison_grid
+from dmptools.evaluation.transfer import amnist_train_digit_images
+
+OUT = Path(__file__).resolve().parents[1] / "docs" / "images"
+TILE = 160  # the overlay tiles of dmptools eval
+
+
+def two_per_class(overlay: Path) -> np.ndarray:
+    """The first two tiles of every row of an eval overlay, one row per sample, at 5/8 size."""
+    im = cv2.imread(str(overlay))
+    rows = [np.concatenate([im[r * TILE:(r + 1) * TILE, c * TILE:(c + 1) * TILE] for r in range(im.shape[0] // TILE)], 1)
+            for c in range(2)]
+    fig = np.concatenate(rows, 0)
+    return cv2.resize(fig, (fig.shape[1] * 5 // 8, fig.shape[0] * 5 // 8), interpolation=cv2.INTER_AREA)
+
+
+def main(demo: Path, amnist: Path) -> None:
+    steps = demo / "steps"
+    png = [cv2.IMWRITE_PNG_COMPRESSION, 9]
+    cv2.imwrite(str(OUT / "demo-overlay.png"), two_per_class(steps / "eval-cimednet-trajectory" / "overlay.png"), png)
+    cv2.imwrite(str(OUT / "amnist-transfer-smnist.png"), two_per_class(steps / "eval-amnist" / "overlay.png"), png)
+    x, y = amnist_train_digit_images(amnist)
+    rng = np.random.default_rng(0)
+    real = {d: x[y == d][rng.choice((y == d).sum(), 12, replace=False)] for d in (3, 5)}
+    g = generate_digits(DigitSettings(style="natural", digits=(3, 5), n_per_digit=12, seed=0))
+    gen = {d: g.images[g.labels == d][:12] for d in (3, 5)}
+    cv2.imwrite(str(OUT / "natural-vs-amnist.png"), comparison_grid(real, gen, 2), png)
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]), Path(sys.argv[2]))
