@@ -21,6 +21,7 @@ find_package(Eigen3 3.4 CONFIG REQUIRED)
 
 pybind11_add_module(_core
   cpp/bindings/module.cpp
+  cpp/src/spec.cpp
   cpp/src/validate.cpp
   cpp/src/dmp.cpp
   cpp/src/aldmp.cpp

@@ -20,7 +20,7 @@ LENGTHS = torch.tensor([80, 64, 50])
 def test_rollout_gradcheck_per_sample_grid(backend, seed):
     p = random_aldmp_params(SPEC, 3, seed).requires_grad_()
     grid = random_grids(3, N_MAX, LENGTHS, seed)
-    f = lambda q: ops.aldmp_rollout(q, grid, SPEC, LENGTHS, backend=backend)  # noqa: E731
+    f = lambda q: ops.aldmp_rollout(q, grid, SPEC, LENGTHS, backend=backend)
     assert gradcheck(f, (p,), eps=1e-6, atol=1e-6, rtol=1e-5)
 
 
@@ -30,7 +30,7 @@ def test_path_loss_gradcheck_uneven_lengths(backend, seed):
     p = random_aldmp_params(SPEC, 3, seed).requires_grad_()
     grid = random_grids(3, N_MAX, LENGTHS, seed)
     targets = 10 * torch.randn(3, N_MAX, 2, generator=torch.Generator().manual_seed(seed), dtype=torch.float64)
-    f = lambda q: ops.aldmp_path_loss(q, targets, grid, SPEC, LENGTHS, reduction="none", backend=backend)  # noqa: E731
+    f = lambda q: ops.aldmp_path_loss(q, targets, grid, SPEC, LENGTHS, reduction="none", backend=backend)
     assert gradcheck(f, (p,), eps=1e-6, atol=1e-6, rtol=1e-5)
 
 
@@ -39,7 +39,7 @@ def test_shared_grid_gradcheck(backend):
     p = random_aldmp_params(SPEC, 3, 4).requires_grad_()
     grid = random_grids(1, N_MAX, [N_MAX], 4)[0]
     targets = torch.randn(3, N_MAX, 2, dtype=torch.float64)
-    f = lambda q: ops.aldmp_path_loss(q, targets, grid, SPEC, reduction="none", backend=backend)  # noqa: E731
+    f = lambda q: ops.aldmp_path_loss(q, targets, grid, SPEC, reduction="none", backend=backend)
     assert gradcheck(f, (p,), eps=1e-6, atol=1e-6, rtol=1e-5)
 
 
@@ -88,7 +88,7 @@ def test_rollout_is_affine_in_parameters():
     spec = ALDMP()
     grid = random_grids(1, 80, [80], 3)[0]
     p, q = random_aldmp_params(spec, 1, 1), random_aldmp_params(spec, 1, 2)
-    y = lambda v: ops.aldmp_rollout(v, grid, spec, lengths=torch.tensor([80]))  # noqa: E731
+    y = lambda v: ops.aldmp_rollout(v, grid, spec, lengths=torch.tensor([80]))
     zero = torch.zeros_like(p)
     torch.testing.assert_close(y(2 * p - 0.5 * q), 2 * y(p) - 0.5 * y(q) - 0.5 * y(zero), rtol=1e-9, atol=1e-8)
 
@@ -174,5 +174,6 @@ def test_lengths_one_and_two_and_repeated_grid_points():
     q = p[:1].clone().requires_grad_()
     loss = ops.aldmp_path_loss(q, targets[:1], grid[:1], spec, lengths[:1])
     loss.backward()
-    torch.testing.assert_close(loss, 0.5 * ((p[0, 52:54] - targets[0, 0]) ** 2).sum())
-    assert q.grad[0, :52].abs().max() == 0 and q.grad[0, 54:].abs().max() == 0
+    y0 = spec.layout["y0"]
+    torch.testing.assert_close(loss, 0.5 * ((p[0, y0] - targets[0, 0]) ** 2).sum())
+    assert q.grad[0, : y0.start].abs().max() == 0 and q.grad[0, y0.stop :].abs().max() == 0

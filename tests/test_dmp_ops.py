@@ -8,7 +8,7 @@ import torch
 from torch.autograd import gradcheck
 
 from conftest import assert_rows_close, random_dmp_params
-from dmptools import DMP, ops
+from dmptools import DMP, _core, ops
 from dmptools import torch_impl as ti
 
 T = 40  # short rollouts keep gradcheck fast; the maths does not depend on T
@@ -34,7 +34,7 @@ def test_trajectory_loss_gradcheck_uneven_lengths(backend, seed, scale_forcing):
     gen = torch.Generator().manual_seed(100 + seed)
     targets = 10 * torch.randn(4, T, 2, generator=gen, dtype=torch.float64)
     lengths = torch.tensor([T, 31, 17, 5])
-    f = lambda q: ops.dmp_trajectory_loss(q, targets, spec, lengths, reduction="none", backend=backend)  # noqa: E731
+    f = lambda q: ops.dmp_trajectory_loss(q, targets, spec, lengths, reduction="none", backend=backend)
     assert gradcheck(f, (p,), eps=1e-6, atol=1e-6, rtol=1e-5)
 
 
@@ -136,8 +136,9 @@ def test_gradient_descent_on_trajectory_loss_recovers_a_trajectory():
     target_p = random_dmp_params(spec, 1, 301, 21)
     targets = ops.dmp_rollout(target_p, spec, 301).detach()
     p = target_p.clone()
-    p[:, :50] += 60 * torch.randn(1, 50, generator=torch.Generator().manual_seed(1), dtype=torch.float64)
-    p[:, 50] *= 1.1
+    w = spec.layout["w"]
+    p[:, w] += 60 * torch.randn(1, w.stop, generator=torch.Generator().manual_seed(1), dtype=torch.float64)
+    p[:, spec.tau_index] *= 1.1
     p.requires_grad_()
     start = ops.dmp_trajectory_loss(p, targets, spec).item()
     opt = torch.optim.Adam([p], lr=2.0)
@@ -201,3 +202,23 @@ def test_fit_of_a_demo_that_does_not_start_at_rest_is_approximate_at_the_start()
     line = np.concatenate([10 + 20 * t, 5 + 10 * t], 1)  # constant velocity from the first sample
     err = np.abs(spec.rollout(spec.fit(line[None]), 301)[0] - line).max()
     assert 0.01 < err < 0.5
+
+
+def test_any_thread_count_gives_the_same_ragged_batch():
+    """Threads take lane groups from a shared counter: results do not depend on who took which."""
+    spec = DMP()
+    p = random_dmp_params(spec, 53, 301, 12).numpy()
+    targets = np.random.default_rng(0).normal(size=(53, 301, 2))
+    lengths = np.random.default_rng(1).integers(20, 302, 53)
+    runs = [_core.dmp_trajectory_loss(spec.core, p, targets, lengths, spec.dt, True, t) for t in (1, 2, 3, 7)]
+    for loss, grad in runs[1:]:
+        assert np.array_equal(loss, runs[0][0]) and np.array_equal(grad, runs[0][1])
+
+
+def test_an_error_in_one_thread_reaches_the_caller():
+    from dmptools import ALDMP
+
+    paths = np.cumsum(np.random.default_rng(0).normal(size=(40, 50, 2)), axis=1)
+    paths[33] = 1.0  # one point repeated: no path to fit
+    with pytest.raises(ValueError, match="33"):
+        ALDMP().fit(paths, threads=4)

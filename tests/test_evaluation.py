@@ -265,7 +265,7 @@ def test_aldmp_runs_predict_with_the_quintic_schedule(tmp_path):
 
     spec = ALDMP()
     p = np.zeros(spec.n_params)
-    p[50:52], p[52:54] = [30, 30], [10, 10]  # goal, start
+    p[spec.layout["g"]], p[spec.layout["y0"]] = [30, 30], [10, 10]
     t, y = trajectory(spec, p, duration=2.0)
     assert t[-1] == pytest.approx(2.0) and np.allclose(y[0], [10, 10]) and np.abs(y[-1] - [30, 30]).max() < 0.5
 

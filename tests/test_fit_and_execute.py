@@ -22,8 +22,8 @@ def test_dmp_fit_then_rollout_reproduces_demo(name, duration):
     y = demo(name, duration)
     params = spec.fit(y[None])
     assert params.shape == (1, 55)
-    assert params[0, 50] == pytest.approx((len(y) - 1) * spec.dt)  # tau from the duration
-    np.testing.assert_array_equal(params[0, 51:53], y[-1])
+    assert params[0, spec.tau_index] == pytest.approx((len(y) - 1) * spec.dt)  # tau from the duration
+    np.testing.assert_array_equal(params[0, spec.layout["g"]], y[-1])
     np.testing.assert_array_equal(params[0, 53:55], y[0])
     assert np.abs(spec.rollout(params, len(y))[0] - y).max() < DMP_BOUND_PX
 
@@ -113,7 +113,7 @@ def test_execution_traces_the_same_path_whatever_the_schedule():
     for duration, dt in [(2.0, 0.004), (2.0, 0.002), (0.5, 0.0005), (6.0, 0.006)]:
         t, y, yd, ydd = spec.execute(fit.params[0], duration, dt)
         assert t[-1] == pytest.approx(duration)
-        np.testing.assert_allclose(y[0], fit.params[0, 52:54])
+        np.testing.assert_allclose(y[0], fit.params[0, spec.layout["y0"]])
         # The same path whatever the speed, up to the first-order Euler error of the s-steps.
         max_step = 1.875 * dt / duration  # max of ds/dt * dt for the quintic schedule
         deviations.append(_distance_to_polyline(y, reference).max())

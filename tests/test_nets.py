@@ -81,8 +81,9 @@ def test_head_standardisation_and_tau_slope():
     u = torch.zeros(1, 55, dtype=torch.float64, requires_grad=True)
     p = head(u.float()).double()
     assert np.allclose(p.detach().numpy()[0], params.mean(0), rtol=1e-5, atol=1e-3)
-    p[0, 50].backward()  # d tau / d u_tau at 0 is the standardised slope
-    assert u.grad[0, 50].item() == pytest.approx(params[:, 50].std(), rel=1e-4)
+    t = spec.tau_index
+    p[0, t].backward()  # d tau / d u_tau at 0 is the standardised slope
+    assert u.grad[0, t].item() == pytest.approx(params[:, t].std(), rel=1e-4)
     z = head.standardise(torch.tensor(params, dtype=torch.float32))
     assert torch.allclose(z[:, :50].std(0), torch.ones(50), atol=1e-2)
 
@@ -93,9 +94,9 @@ def test_no_output_makes_a_rollout_diverge():
     head = nets.head_for(spec)
     head.fit(torch.tensor(np.concatenate([np.zeros((4, 50)), np.full((4, 1), 3.0), np.full((4, 4), 20.0)], 1)))
     u = torch.zeros(5, 55)
-    u[:, 50] = torch.tensor([-1e9, -1e4, -30.0, 0.0, 1e3])
+    u[:, spec.tau_index] = torch.tensor([-1e9, -1e4, -30.0, 0.0, 1e3])
     p = head(u)
-    tau = p[:, 50]
+    tau = p[:, spec.tau_index]
     assert (tau >= tau_floor(spec)).all() and tau_floor(spec) == pytest.approx(0.24)  # softplus may reach 0
     y = spec.rollout(p.double().numpy(), 301)
     assert np.isfinite(y).all() and np.abs(y - 20.0).max() < 1e-6  # zero forcing: stays at start = goal

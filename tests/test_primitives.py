@@ -33,7 +33,7 @@ def test_dmp_pack_unpack_round_trip_and_positions():
 def test_aldmp_pack_unpack_round_trip():
     spec = ALDMP()
     rng = np.random.default_rng(1)
-    w, g, y0, dy0 = rng.normal(size=(3, 2, 25)), rng.normal(size=(3, 2)), rng.normal(size=(3, 2)), rng.normal(size=(3, 2))
+    w, g, y0, dy0 = rng.normal(size=(3, 2, 25)), *(rng.normal(size=(3, 2)) for _ in range(3))
     parts = spec.unpack(spec.pack(w, g, y0, dy0))
     for name, v in dict(w=w, g=g, y0=y0, dy0=dy0).items():
         np.testing.assert_array_equal(parts[name], v)
@@ -63,7 +63,7 @@ def test_parameter_losses_and_their_gradient():
 def test_loss_modules_match_the_functions():
     spec, al = DMP(), ALDMP()
     p = torch.randn(3, 55, dtype=torch.float64)
-    p[:, 50] = 2.0
+    p[:, spec.tau_index] = 2.0
     targets = torch.randn(3, 100, 2, dtype=torch.float64)
     torch.testing.assert_close(ops.DMPTrajectoryLoss(spec)(p, targets), ops.dmp_trajectory_loss(p, targets, spec))
     q = torch.randn(3, 56, dtype=torch.float64)
@@ -75,12 +75,27 @@ def test_pack_checks_shapes():
     import pytest
 
     spec = DMP()
-    with pytest.raises(ValueError, match=r"w must have shape \(2, 2, 25\)"):
+    with pytest.raises(ValueError, match=r"w must have shape \(batch, 2, 25\), got \(2, 2, 24\)"):
         spec.pack(np.zeros((2, 2, 24)), np.ones(2), np.zeros((2, 2)), np.zeros((2, 2)))
+    with pytest.raises(ValueError, match=r"w must have shape \(batch, 2, 25\), got \(2, 50\)"):
+        spec.pack(np.zeros((2, 50)), np.ones(2), np.zeros((2, 2)), np.zeros((2, 2)))
     with pytest.raises(ValueError, match=r"tau must have shape \(2,\)"):
         spec.pack(np.zeros((2, 2, 25)), np.ones(3), np.zeros((2, 2)), np.zeros((2, 2)))
     with pytest.raises(ValueError, match=r"dy0 must have shape \(1, 2\)"):
         ALDMP().pack(np.zeros((1, 2, 25)), np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 3)))
+
+
+@pytest.mark.parametrize("spec", [DMP(), ALDMP(), DMP(n_dims=3, n_basis=7), ALDMP(n_dims=1, n_basis=4)])
+def test_layout_names_every_parameter_once(spec):
+    rng = np.random.default_rng(0)
+    shapes = {"w": (spec.n_dims, spec.n_basis), "tau": ()}
+    parts = {name: rng.normal(size=(4, *shapes.get(name, (spec.n_dims,)))) for name in spec.layout}
+    p = spec.pack(**parts)
+    covered = np.concatenate([np.arange(spec.n_params)[sl] for sl in spec.layout.values()])
+    assert sorted(covered) == list(range(spec.n_params))
+    for name, value in spec.unpack(p).items():
+        np.testing.assert_array_equal(value, parts[name])
+        np.testing.assert_array_equal(p[:, spec.layout[name]], parts[name].reshape(4, -1))
 
 
 @pytest.mark.parametrize("kwargs, message", [

@@ -99,7 +99,7 @@ def test_resume_equals_uninterrupted_training(with_background, tmp_path):
     train(None, tmp_path / "killed", resume=True)
     _assert_same_weights(tmp_path / "whole" / "last.pt", tmp_path / "killed" / "last.pt")
     _assert_same_weights(tmp_path / "whole" / "best.pt", tmp_path / "killed" / "best.pt")
-    strip = lambda rs: [{k: v for k, v in r.items() if k != "seconds"} for r in rs]  # noqa: E731
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "seconds"} for r in rs]
     assert strip(rows(tmp_path / "whole")) == strip(rows(tmp_path / "killed"))
 
 
@@ -145,7 +145,7 @@ def test_translate_params_moves_the_movement():
     for spec in (DMP(), ALDMP()):
         p = rng.normal(0, 10, (3, spec.n_params))
         if isinstance(spec, DMP):
-            p[:, 50] = 3.0
+            p[:, spec.tau_index] = 3.0
         o = rng.normal(0, 5, (3, 2))
         q = translate_params(p, o, spec)
         if isinstance(spec, DMP):

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "dmptools/aldmp.hpp"
@@ -47,6 +48,12 @@ void check_shape(const py::array& a, const char* name, std::vector<py::ssize_t> 
 
 std::string params_meaning(int P) { return "(batch, " + std::to_string(P) + ")"; }
 
+// A binding's docstring, given once: the float overload repeats the double one's signature only.
+template <class S>
+const char* doc(const char* text) {
+  return std::is_same_v<S, double> ? text : "";
+}
+
 template <class S>
 void bind(py::module_& m) {
   m.def(
@@ -69,6 +76,7 @@ void bind(py::module_& m) {
         if (derivatives) return py::make_tuple(y, yd, ydd);
         return std::move(y);
       },
+      doc<S>("dmp_rollout(spec, params (B, P), n_steps, dt, derivatives=False, threads=0) -> y (B, n_steps, d), or (y, dy/dt, d2y/dt2): explicit Euler rollout (2.1)-(2.3)."),
       py::arg("spec"), py::arg("params").noconvert(), py::arg("n_steps"), py::arg("dt"),
       py::arg("derivatives") = false, py::arg("threads") = 0);
 
@@ -88,6 +96,7 @@ void bind(py::module_& m) {
         }
         return grad;
       },
+      doc<S>("dmp_rollout_vjp(spec, params (B, P), dt, grad_y (B, T, d), threads=0) -> (B, P): sum_i grad_y[:, i] . dy_i/dparams by forward sensitivities (2.43)-(2.58)."),
       py::arg("spec"), py::arg("params").noconvert(), py::arg("dt"), py::arg("grad_y").noconvert(),
       py::arg("threads") = 0);
 
@@ -111,6 +120,7 @@ void bind(py::module_& m) {
         if (with_grad) return py::make_tuple(loss, grad);
         return std::move(loss);
       },
+      doc<S>("dmp_trajectory_loss(spec, params (B, P), targets (B, T, d), lengths (B,), dt, with_grad=True, threads=0) -> (loss (B,), grad (B, P)): the loss (2.36) and its gradient in one pass."),
       py::arg("spec"), py::arg("params").noconvert(), py::arg("targets").noconvert(),
       py::arg("lengths").noconvert(), py::arg("dt"), py::arg("with_grad") = true, py::arg("threads") = 0);
 
@@ -138,6 +148,7 @@ void bind(py::module_& m) {
         if (derivatives) return py::make_tuple(y, dy, ddy);
         return std::move(y);
       },
+      doc<S>("aldmp_rollout(spec, params (B, P), grid (B, n), lengths (B,), derivatives=False, threads=0) -> y (B, n, d), or (y, y', y''): normalized AL-DMP rollout (2.17)-(2.19)."),
       py::arg("spec"), py::arg("params").noconvert(), py::arg("grid").noconvert(),
       py::arg("lengths").noconvert(), py::arg("derivatives") = false, py::arg("threads") = 0);
 
@@ -159,6 +170,7 @@ void bind(py::module_& m) {
         }
         return grad;
       },
+      doc<S>("aldmp_rollout_vjp(spec, params (B, P), grid (B, n), lengths (B,), grad_y (B, n, d), threads=0) -> (B, P): sum_i grad_y[:, i] . dy_i/dparams (2.62)-(2.73)."),
       py::arg("spec"), py::arg("params").noconvert(), py::arg("grid").noconvert(),
       py::arg("lengths").noconvert(), py::arg("grad_y").noconvert(), py::arg("threads") = 0);
 
@@ -183,6 +195,7 @@ void bind(py::module_& m) {
         if (with_grad) return py::make_tuple(loss, grad);
         return std::move(loss);
       },
+      doc<S>("aldmp_path_loss(spec, params (B, P), grid (B, n), lengths (B,), targets (B, n, d), with_grad=True, threads=0) -> (loss (B,), grad (B, P)): the path loss (2.60) and its gradient."),
       py::arg("spec"), py::arg("params").noconvert(), py::arg("grid").noconvert(),
       py::arg("lengths").noconvert(), py::arg("targets").noconvert(), py::arg("with_grad") = true,
       py::arg("threads") = 0);
@@ -207,6 +220,7 @@ void bind(py::module_& m) {
         if (with_grad) return py::make_tuple(loss, grad);
         return std::move(loss);
       },
+      doc<S>("aldmp_path_loss_shared(spec, params (B, P), basis_matrix (n, N + 3), targets (B, n, d), with_grad=True, threads=0) -> (loss (B,), grad (B, P)): the path loss on one shared grid, as matrix products."),
       py::arg("spec"), py::arg("params").noconvert(), py::arg("basis_matrix").noconvert(),
       py::arg("targets").noconvert(), py::arg("with_grad") = true, py::arg("threads") = 0);
 
@@ -222,6 +236,7 @@ void bind(py::module_& m) {
         }
         return A;
       },
+      doc<S>("aldmp_basis_matrix(spec, grid (n,)) -> A (n, N + 3) with y_l(s_i) = A[i] . [w_l, g_l, y0_l, y'0_l]."),
       py::arg("spec"), py::arg("grid").noconvert());
 
   m.def(
@@ -241,6 +256,7 @@ void bind(py::module_& m) {
         }
         return params;
       },
+      doc<S>("dmp_fit(spec, demos (B, T, d), lengths (B,), dt, ridge, goal_floor, trajectory_fit=False, threads=0) -> params (B, P); demonstrations need at least Spec.min_demo_samples samples."),
       py::arg("spec"), py::arg("demos").noconvert(), py::arg("lengths").noconvert(), py::arg("dt"),
       py::arg("ridge"), py::arg("goal_floor"), py::arg("trajectory_fit") = false, py::arg("threads") = 0);
 
@@ -266,6 +282,7 @@ void bind(py::module_& m) {
         }
         return py::make_tuple(params, y, s, dy, ddy, L, n_out);
       },
+      doc<S>("aldmp_fit(spec, paths (B, n, d), lengths (B,), ridge, rel_tol, threads=0) -> (params, points, grid, dy, ddy, arc_length, lengths): normalized AL-DMPs from point sequences (2.22)-(2.26)."),
       py::arg("spec"), py::arg("paths").noconvert(), py::arg("lengths").noconvert(), py::arg("ridge"),
       py::arg("rel_tol"), py::arg("threads") = 0);
 }
@@ -306,6 +323,7 @@ void bind_dtw(py::module_& m) {
         }
         return out;
       },
+      "dtw_distances(a_points (n, d), a_offsets (pairs + 1,), b_points, b_offsets, band=-1, norm=1, threads=0) -> (pairs,): DTW distance of each pair of ragged paths (norm 0: the accumulated cost D, 1: D / (n + m), 2: D per cell of the warping path); band < 0: none.",
       py::arg("a_points").noconvert(), py::arg("a_offsets").noconvert(), py::arg("b_points").noconvert(),
       py::arg("b_offsets").noconvert(), py::arg("band") = -1, py::arg("norm") = 1, py::arg("threads") = 0);
 }
@@ -321,7 +339,9 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("n_dims", &Spec::n_dims)
       .def_property_readonly("n_basis", &Spec::n_basis)
       .def_property_readonly("dmp_n_params", &Spec::dmp_n_params)
-      .def_property_readonly("aldmp_n_params", &Spec::aldmp_n_params);
+      .def_property_readonly("aldmp_n_params", &Spec::aldmp_n_params)
+      .def_property_readonly("min_demo_samples", &dmptools::min_demo_samples,
+                             "Fewest samples of a demonstration DMP.fit accepts (tau above alpha_z dt / 4).");
   bind<double>(m);
   bind<float>(m);
   bind_dtw(m);

@@ -4,10 +4,11 @@
 #include <algorithm>
 #include <vector>
 
-#include "dmptools/basis.hpp"
-#include "dmptools/lanes.hpp"
-#include "dmptools/residual.hpp"
-#include "dmptools/parallel.hpp"
+#include "basis.hpp"
+#include "lanes.hpp"
+#include "parallel.hpp"
+#include "residual.hpp"
+#include "unit_response.hpp"
 #include "dmptools/validate.hpp"
 
 namespace dmptools {
@@ -69,21 +70,14 @@ void unit_responses(const Spec& spec, std::ptrdiff_t n, Step&& step, Visit&& vis
   const S az = S(spec.alpha_z), bz = S(spec.beta_z), ax = S(spec.alpha_x);
   const int N = spec.n_basis();
   Basis<S, W> basis(spec);
-  LaneVec<S, W> phi(N), U(N, V::Zero()), Vz(N, V::Zero());
+  LaneVec<S, W> phi(N), U(N, V::Zero()), Uz(N, V::Zero());
   V x = V::Ones(), G = V::Zero(), Gz = V::Zero(), Z = V::Zero(), Zz = V::Ones();
   for (std::ptrdiff_t i = 0;; ++i) {
     visit(i, static_cast<const LaneVec<S, W>&>(U), static_cast<const V&>(G), static_cast<const V&>(Z));
     if (i + 1 == n) break;
     const V ds = step(i);
     basis.eval(x, phi.data());
-    for (int k = 0; k < N; ++k) {
-      const V u = U[k];
-      U[k] = u + ds * Vz[k];
-      Vz[k] += ds * (az * (-bz * u - Vz[k]) + phi[k]);
-    }
-    const V G_next = G + ds * Gz;
-    Gz += ds * az * (bz * (S(1) - G) - Gz);
-    G = G_next;
+    unit_response_step(U, Uz, G, Gz, phi, ds, az, bz);
     const V Z_next = Z + ds * Zz;
     Zz += ds * az * (-bz * Z - Zz);
     Z = Z_next;
@@ -244,7 +238,7 @@ void aldmp_path_loss_shared(const Spec& spec, const S* params, std::ptrdiff_t ba
                             std::ptrdiff_t n, const S* targets, S* loss, S* grad_params, int threads) {
   check_batch(batch);
   check_finite(params, batch, spec.aldmp_n_params(), "params");
-  check_finite(targets, batch * n, spec.n_dims, "targets");
+  check_finite_padded(targets, batch, n, spec.n_dims, nullptr, "targets");
   using Mat = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
   const int N = spec.n_basis(), K = N + 3, d = spec.n_dims, P = spec.aldmp_n_params();
   check_finite(basis_matrix, n, K, "basis_matrix");

@@ -3,10 +3,11 @@
 #include <algorithm>
 #include <vector>
 
-#include "dmptools/basis.hpp"
-#include "dmptools/lanes.hpp"
-#include "dmptools/residual.hpp"
-#include "dmptools/parallel.hpp"
+#include "basis.hpp"
+#include "lanes.hpp"
+#include "parallel.hpp"
+#include "residual.hpp"
+#include "unit_response.hpp"
 #include "dmptools/validate.hpp"
 
 namespace dmptools {
@@ -19,7 +20,7 @@ struct DmpLanes {
   using V = Lane<S, W>;
   int d, N;
   LaneVec<S, W> w;  // (d, N)
-  V tau, inv_tau, h;
+  V tau, inv_tau, step;
   LaneVec<S, W> g, y0, a;  // a: multiplier of F per dimension, g - y0 (scaled) or 1
 
   DmpLanes(const Spec& spec, const S* params, const std::ptrdiff_t* idx, S dt)
@@ -33,7 +34,7 @@ struct DmpLanes {
     }
     for (int l = 0; l < d; ++l) a[l] = spec.scale_forcing ? V(g[l] - y0[l]) : V::Ones();
     inv_tau = tau.inverse();
-    h = dt * inv_tau;
+    step = dt * inv_tau;
   }
 
   // sum_k w_lk v_k for lane vectors v.
@@ -53,7 +54,7 @@ void rollout_group(const Spec& spec, const S* params, const std::ptrdiff_t* idx,
   const int d = q.d;
   Basis<S, W> basis(spec);
   LaneVec<S, W> phi(q.N), y(q.y0), z(d, V::Zero());
-  const V decay = S(1) - ax * q.h;  // (2.3): x_{i+1} = x_i (1 - alpha_x dt / tau)
+  const V decay = S(1) - ax * q.step;  // (2.3): x_{i+1} = x_i (1 - alpha_x dt / tau)
   V x = V::Ones();
   for (std::ptrdiff_t i = 0; i < n_steps; ++i) {
     basis.eval(x, phi.data());
@@ -65,7 +66,7 @@ void rollout_group(const Spec& spec, const S* params, const std::ptrdiff_t* idx,
         if (yd_out) yd_out[o] = z[l][j] * q.inv_tau[j];  // (2.2)
         if (ydd_out) ydd_out[o] = zdot[j] * q.inv_tau[j];
       }
-      y[l] += q.h * z[l];
+      y[l] += q.step * z[l];
       z[l] += dt * zdot;
     }
     x *= decay;
@@ -79,11 +80,11 @@ void rollout_group(const Spec& spec, const S* params, const std::ptrdiff_t* idx,
 //
 // Sensitivities (all exact derivatives of the Euler map, since each is advanced with the same
 // explicit step as the state, from quantities of the same step):
-//   U_k, V_k  d(y_l, z_l)/d w_lk divided by a_l: one pair per basis function, shared by every
+//   U_k, Uz_k d(y_l, z_l)/d w_lk divided by a_l: one pair per basis function, shared by every
 //             dimension (2.43)-(2.45)
 //   G, Gz     d(y_l, z_l)/d g_l from the attractor term only (2.46)-(2.47); the response to
 //             y0 is 1 - G (2.48)-(2.52); in the scaled form both also get +-sum_k w_lk U_k
-//   dx, dy, dz  d(x, y, z)/d tau (2.54)-(2.58)
+//   x_tau, y_tau, z_tau  d(x, y, z)/d tau (2.54)-(2.58)
 template <class S, int W, class Residual, class GradOf>
 Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdiff_t* idx, int n_valid,
                              std::ptrdiff_t n_steps, S dt, Residual&& residual, GradOf&& grad_of) {
@@ -91,50 +92,42 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
   const S az = S(spec.alpha_z), bz = S(spec.beta_z), ax = S(spec.alpha_x);
   const DmpLanes<S, W> q(spec, params, idx, dt);
   const int d = q.d, N = q.N;
-  const V h = q.h, inv_tau = q.inv_tau;
+  const V step = q.step, inv_tau = q.inv_tau;
   Basis<S, W> basis(spec);
-  LaneVec<S, W> phi(N), dphi(N), U(N, V::Zero()), Vz(N, V::Zero()), M(std::size_t(d) * N, V::Zero());
-  LaneVec<S, W> y(q.y0), z(d, V::Zero()), dy(d, V::Zero()), dz(d, V::Zero()), e(d);
+  LaneVec<S, W> phi(N), dphi(N), U(N, V::Zero()), Uz(N, V::Zero()), M(std::size_t(d) * N, V::Zero());
+  LaneVec<S, W> y(q.y0), z(d, V::Zero()), y_tau(d, V::Zero()), z_tau(d, V::Zero()), e(d);
   LaneVec<S, W> eG(d, V::Zero()), e_sum(d, V::Zero());
-  V x = V::Ones(), dx = V::Zero(), G = V::Zero(), Gz = V::Zero(), e_tau = V::Zero(), loss = V::Zero();
-  const V decay = S(1) - ax * h;
+  V x = V::Ones(), x_tau = V::Zero(), G = V::Zero(), Gz = V::Zero(), e_tau = V::Zero(), loss = V::Zero();
+  const V decay = S(1) - ax * step;
   for (std::ptrdiff_t i = 0;; ++i) {
     loss += residual(i, y, e);
     for (int l = 0; l < d; ++l) {
       for (int k = 0; k < N; ++k) M[l * N + k] += e[l] * U[k];
       eG[l] += G * e[l];
       e_sum[l] += e[l];
-      e_tau += e[l] * dy[l];
+      e_tau += e[l] * y_tau[l];
     }
     if (i + 1 == n_steps) break;
 
     basis.eval(x, phi.data(), dphi.data());
     for (int l = 0; l < d; ++l) {
-      V f = V::Zero(), df = V::Zero();
+      V f = V::Zero(), f_tau = V::Zero();
       for (int k = 0; k < N; ++k) {
         f += q.w[l * N + k] * phi[k];
-        df += q.w[l * N + k] * dphi[k];
+        f_tau += q.w[l * N + k] * dphi[k];
       }
-      df *= dx;
+      f_tau *= x_tau;
       const V zdot = (az * (bz * (q.g[l] - y[l]) - z[l]) + q.a[l] * f) * inv_tau;
       // d/dtau: (2.54)-(2.55)
-      const V dz_next = dz[l] + h * (az * (-bz * dy[l] - dz[l]) + q.a[l] * df - zdot);
-      dy[l] += h * (dz[l] - inv_tau * z[l]);
-      dz[l] = dz_next;
+      const V z_tau_next = z_tau[l] + step * (az * (-bz * y_tau[l] - z_tau[l]) + q.a[l] * f_tau - zdot);
+      y_tau[l] += step * (z_tau[l] - inv_tau * z[l]);
+      z_tau[l] = z_tau_next;
       // state (2.1)-(2.2)
-      y[l] += h * z[l];
+      y[l] += step * z[l];
       z[l] += dt * zdot;
     }
-    dx = dx * decay + ax * h * inv_tau * x;  // (2.57)
-    // unit responses to w_k (2.43)-(2.44) and to g (2.46)-(2.47)
-    for (int k = 0; k < N; ++k) {
-      const V u = U[k];
-      U[k] = u + h * Vz[k];
-      Vz[k] += h * (az * (-bz * u - Vz[k]) + phi[k]);
-    }
-    const V G_next = G + h * Gz;
-    Gz += h * az * (bz * (S(1) - G) - Gz);
-    G = G_next;
+    x_tau = x_tau * decay + ax * step * inv_tau * x;  // (2.57)
+    unit_response_step(U, Uz, G, Gz, phi, step, az, bz);  // to w_k and g: (2.43)-(2.47)
     x *= decay;  // (2.3)
   }
   for (int j = 0; j < n_valid; ++j) {
@@ -185,7 +178,7 @@ void dmp_rollout_vjp(const Spec& spec, const S* params, std::ptrdiff_t batch, st
   check_n_steps(n_steps);
   check_dt(dt);
   check_dmp_params(spec, params, batch);
-  check_finite(grad_y, batch * n_steps, spec.n_dims, "grad_y");
+  check_finite_padded(grad_y, batch, n_steps, spec.n_dims, nullptr, "grad_y");
   const int P = spec.dmp_n_params(), d = spec.n_dims;
   run_lanes<lane_width<S>()>(batch, nullptr, threads, work_per_sample(spec, n_steps),
                              [&](auto width, const std::ptrdiff_t* idx, int n_valid) {

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "dmptools/parallel.hpp"
+#include "parallel.hpp"
 
 namespace dmptools {
 namespace {

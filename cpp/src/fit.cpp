@@ -9,8 +9,10 @@
 #include <stdexcept>
 #include <vector>
 
-#include "dmptools/basis.hpp"
-#include "dmptools/parallel.hpp"
+#include "basis.hpp"
+#include "fail.hpp"
+#include "parallel.hpp"
+#include "unit_response.hpp"
 #include "dmptools/validate.hpp"
 
 namespace dmptools {
@@ -92,26 +94,20 @@ void dmp_fit_one(const Spec& spec, const S* demo, std::ptrdiff_t T, double dt, d
   } else {
     // y_l = a_l U w_l + g_l G + y0_l (1 - G) on the Euler grid (docs/math.md): least squares on
     // the trajectory itself, i.e. the minimiser of the loss (2.36) over the weights.
-    const double h = dt / tau;
+    using L = Lane<double, 1>;
+    const L step = L::Constant(dt / tau);
     MatXd Um(T, N);
     VecXd Gv(T);
-    VecXd U = VecXd::Zero(N), V = VecXd::Zero(N);
+    LaneVec<double, 1> phi(N), U(N, L::Zero()), Uz(N, L::Zero());
+    L G = L::Zero(), Gz = L::Zero();
     Basis<double, 1> basis(spec);
-    LaneVec<double, 1> phi(N);
-    double G = 0, Gz = 0, xx = 1;
+    double phase = 1;
     for (std::ptrdiff_t i = 0; i < T; ++i) {
-      Um.row(i) = U.transpose();
-      Gv[i] = G;
-      basis.eval(Lane<double, 1>::Constant(xx), phi.data());
-      for (int k = 0; k < N; ++k) {
-        const double u = U[k];
-        U[k] = u + h * V[k];
-        V[k] += h * (az * (-bz * u - V[k]) + phi[k][0]);
-      }
-      const double G_next = G + h * Gz;
-      Gz += h * az * (bz * (1 - G) - Gz);
-      G = G_next;
-      xx *= 1 - ax * h;
+      for (int k = 0; k < N; ++k) Um(i, k) = U[k][0];
+      Gv[i] = G[0];
+      basis.eval(L::Constant(phase), phi.data());
+      unit_response_step(U, Uz, G, Gz, phi, step, az, bz);
+      phase *= 1 - ax * step[0];
     }
     const RowMatXd Rm = Y - Gv * g.transpose() - (VecXd::Ones(T) - Gv) * y0.transpose();
     W = solve_weights(Um.transpose() * Um, Um.transpose() * Rm, a, rel_ridge);
@@ -201,6 +197,20 @@ void check_fit_inputs(const Spec& spec, const S* data, std::ptrdiff_t batch, std
   if (!(ridge >= 0)) throw std::invalid_argument("ridge must be >= 0, got " + std::to_string(ridge));
 }
 
+// tau = (T - 1) dt must exceed alpha_z dt / 4, where the explicit Euler step of the critically
+// damped attractor stops being stable: a shorter demonstration is reproduced over its own samples
+// but its rollout diverges right after them (by thousands of pixels for 12 samples).
+void check_euler_stable(const Spec& spec, const std::int64_t* lengths, std::ptrdiff_t batch, double dt) {
+  const double limit = spec.alpha_z * dt / 4;
+  for (std::ptrdiff_t b = 0; b < batch; ++b) {
+    const double tau = double(lengths[b] - 1) * dt;
+    if (lengths[b] < min_demo_samples(spec))  // compared in samples: no rounding of (T - 1) dt
+      fail("demos[", b, "] has ", lengths[b], " samples: tau = (T - 1) dt = ", tau,
+           " is not above the explicit Euler stability limit alpha_z dt / 4 = ", limit,
+           ", so its rollout would diverge; give at least ", min_demo_samples(spec), " samples (or a smaller dt)");
+  }
+}
+
 }  // namespace
 
 template <class S>
@@ -210,6 +220,7 @@ void dmp_fit(const Spec& spec, const S* demos, std::ptrdiff_t batch, std::ptrdif
   check_dt(dt);
   check_fit_inputs(spec, demos, batch, t_max, lengths, ridge, "demos");
   if (!(goal_floor >= 0)) throw std::invalid_argument("goal_floor must be >= 0");
+  check_euler_stable(spec, lengths, batch, dt);
   const int P = spec.dmp_n_params(), d = spec.n_dims;
   parallel_for(batch, effective_threads(threads, batch, double(t_max) * 40 * spec.n_basis()),
                [&](std::ptrdiff_t b) {

@@ -1,45 +1,10 @@
 #include "dmptools/validate.hpp"
 
 #include <cmath>
-#include <sstream>
-#include <stdexcept>
+
+#include "fail.hpp"
 
 namespace dmptools {
-
-namespace {
-template <class... Args>
-[[noreturn]] void fail(Args&&... args) {
-  std::ostringstream os;
-  (os << ... << args);
-  throw std::invalid_argument(os.str());
-}
-}  // namespace
-
-Spec::Spec(int n_dims_, std::vector<double> centers_, std::vector<double> widths_, double alpha_z_,
-           double beta_z_, double alpha_x_, bool scale_forcing_, double rbf_cutoff_)
-    : n_dims(n_dims_),
-      centers(std::move(centers_)),
-      widths(std::move(widths_)),
-      alpha_z(alpha_z_),
-      beta_z(beta_z_),
-      alpha_x(alpha_x_),
-      scale_forcing(scale_forcing_),
-      rbf_cutoff(rbf_cutoff_) {
-  if (n_dims < 1) fail("n_dims must be >= 1, got ", n_dims);
-  if (centers.empty()) fail("at least one basis function is needed, got 0 centers");
-  if (centers.size() != widths.size())
-    fail("centers and widths must have the same length, got ", centers.size(), " and ", widths.size());
-  for (std::size_t k = 0; k < centers.size(); ++k) {
-    if (!std::isfinite(centers[k])) fail("centers[", k, "] = ", centers[k], " is not finite");
-    if (!(widths[k] > 0) || !std::isfinite(widths[k]))
-      fail("widths[", k, "] = ", widths[k], " must be positive and finite");
-  }
-  for (double v : {alpha_z, beta_z, alpha_x})
-    if (!(v > 0) || !std::isfinite(v))
-      fail("alpha_z, beta_z and alpha_x must be positive and finite, got ", alpha_z, ", ", beta_z, ", ",
-           alpha_x);
-  if (!(rbf_cutoff > 0)) fail("rbf_cutoff must be positive, got ", rbf_cutoff);
-}
 
 void check_batch(std::ptrdiff_t batch) {
   if (batch <= 0) fail("empty batch: expected at least one sample, got ", batch);
@@ -72,7 +37,7 @@ template <class S>
 void check_finite_padded(const S* data, std::ptrdiff_t batch, std::ptrdiff_t t_max, std::ptrdiff_t d,
                          const std::int64_t* lengths, const std::string& name) {
   for (std::ptrdiff_t b = 0; b < batch; ++b)
-    for (std::ptrdiff_t i = 0; i < lengths[b] * d; ++i) {
+    for (std::ptrdiff_t i = 0; i < (lengths ? lengths[b] : t_max) * d; ++i) {
       const S v = data[(b * t_max) * d + i];
       if (!std::isfinite(v))
         fail(name, "[", b, ", ", i / d, ", ", i % d, "] = ", v, ": values must be finite");

@@ -1,25 +1,34 @@
 """DMP and normalized AL-DMP specs: constants, parameter layout, fitting and rollout (NumPy).
 
-Notation (dissertation, section 2.1; d = n_dims, N = n_basis, B = batch):
+Notation (dissertation, section 2.1; d = n_dims, N = n_basis, B = batch). The same names are used
+in ``cpp/src``, :mod:`dmptools.torch_impl` and the docs:
 
 ==========  ==============  =========  ==================================================
 symbol      code            shape      meaning
 ==========  ==============  =========  ==================================================
 y, z        ``y``, ``z``    (B, T, d)  position and scaled velocity, z = tau dy/dt (2.2)
-x           ``x``           (T,)       phase, tau dx/dt = -alpha_x x (2.3)
-c_k, h_k    ``centers``,    (N,)       Gaussian centers and widths of psi_k (2.5)
-            ``widths``
+x           ``x``           (B, T)     phase, tau dx/dt = -alpha_x x (2.3); per sample
+c_k, h_k    ``centers``,    (N,)       Gaussian centers and widths of psi_k (2.5); ``h``
+            ``widths``                 means the widths only
 w_k         ``w``           (B, d, N)  forcing-term weights (2.4)
 tau         ``tau``         (B,)       time constant (DMP); duration of the demonstration
 g, y0       ``g``, ``y0``   (B, d)     goal and start
-y'0         ``dy0``         (B, d)     initial derivative in normalized arc length (AL-DMP)
+y'0         ``dy0``         (B, d)     initial derivative in normalized arc length (AL-DMP);
+                                       ``dy``, ``ddy`` are always y', y'' (never d/dtau)
 s           ``grid``        (B, n)     normalized arc length, 0 .. 1 (2.23)
+dt / tau    ``step``        (B,)       the Euler step in phase time (AL-DMP: ``ds``)
+U_k, V_k    ``U``, ``Uz``   (B, N)     unit responses of (y, z) to w_k (2.43)-(2.44)
+G, G_z      ``G``, ``Gz``   (B,)       unit responses to g (2.46)-(2.47); to y0: 1 - G
+d./dtau     ``x_tau``,      (B, ...)   sensitivities to tau (2.54)-(2.58)
+            ``y_tau``, ...
 ==========  ==============  =========  ==================================================
 
 Parameter vectors (one row per sample) are laid out as
 
 * DMP (2.6): ``[w_1,1..w_1,N, ..., w_d,1..w_d,N, tau, g_1..g_d, y0_1..y0_d]`` (55 for d=2, N=25)
 * normalized AL-DMP (2.20): ``[w (d x N, row-major), g, y0, y'0]`` (56 for d=2, N=25)
+
+``spec.layout`` names these slices (``p[:, spec.layout["g"]]``); nothing else should spell them out.
 
 Basis convention (as the authors' code): ``c_k = exp(-alpha_x (k-1)/(N-1))``,
 ``h_k = 1 / (2 sigma_k^2)`` with ``sigma_k = |c_{k+1} - c_k| / 2`` (``sigma_N = sigma_{N-1}``).
@@ -35,7 +44,7 @@ from typing import NamedTuple
 import numpy as np
 
 from dmptools import _core
-from dmptools.arrays import as_float_array, batch_and_lengths
+from dmptools.arrays import as_float_array, as_lengths, batch_and_lengths
 from dmptools.timing import quintic_schedule
 
 
@@ -58,13 +67,6 @@ def default_widths(centers: np.ndarray) -> np.ndarray:
     if np.any(sigma <= 0):
         raise ValueError("centers must be distinct to derive widths")
     return 1.0 / (2.0 * sigma**2)
-
-
-def _check_parts(spec, parts: dict) -> None:
-    """Shapes of the arrays handed to pack(): {name: (array, expected shape)}."""
-    for name, (value, shape) in parts.items():
-        if np.shape(value) != shape:
-            raise ValueError(f"{type(spec).__name__}.pack: {name} must have shape {shape}, got {np.shape(value)}")
 
 
 def _positive_number(name: str, value) -> None:
@@ -90,7 +92,7 @@ class _Spec:
     ridge: float = 1e-8  # relative Tikhonov term of the weight fit (docs/math.md)
 
     def __post_init__(self):
-        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731  (frozen dataclass)
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # frozen dataclass
         for name in ("n_dims", "n_basis"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
@@ -127,14 +129,19 @@ class _Spec:
     def to_json(self) -> str:
         return json.dumps(self.to_dict())
 
-    @staticmethod
-    def from_dict(d: dict) -> "DMP | ALDMP":
-        """Inverse of :meth:`to_dict`; rejects unknown kinds and fields with a clear error."""
-        kinds = {"DMP": DMP, "ALDMP": ALDMP}
+    @classmethod
+    def from_dict(cls, d: dict) -> "DMP | ALDMP":
+        """Inverse of :meth:`to_dict`; rejects unknown kinds and fields with a clear error.
+        ``DMP.from_dict`` accepts only a DMP, ``ALDMP.from_dict`` only an ALDMP."""
+        kinds = {c.__name__: c for c in _Spec.__subclasses__()}
+        if not isinstance(d, dict):
+            raise ValueError(f"a primitive spec is a JSON object, got {type(d).__name__}")
         d = dict(d)
         kind = d.pop("kind", None)
         if kind not in kinds:
             raise ValueError(f"unknown primitive kind {kind!r}, expected one of {sorted(kinds)}")
+        if not issubclass(kinds[kind], cls):
+            raise ValueError(f"the spec describes a {kind}, not a {cls.__name__}")
         cls = kinds[kind]
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = set(d) - names
@@ -144,6 +151,22 @@ class _Spec:
             if d.get(key) is not None:
                 d[key] = tuple(d[key])
         return cls(**d)
+
+    def _pack(self, **parts) -> np.ndarray:
+        """The parts named by ``layout`` -> params (B, P); w (B, d, N) sets B, the others must match."""
+        d, N = self.n_dims, self.n_basis
+        w = np.shape(parts["w"])
+        if len(w) != 3 or w[1:] != (d, N):
+            raise ValueError(f"{type(self).__name__}.pack: w must have shape (batch, {d}, {N}), got {w}")
+        B = w[0]
+        out = np.empty((B, self.n_params))
+        for name, sl in self.layout.items():
+            shape = {"w": (B, d, N), "tau": (B,)}.get(name, (B, d))
+            if np.shape(parts[name]) != shape:
+                raise ValueError(f"{type(self).__name__}.pack: {name} must have shape {shape}, "
+                                 f"got {np.shape(parts[name])}")
+            out[:, sl] = np.reshape(np.asarray(parts[name], dtype=np.float64), (B, -1))
+        return out
 
     def _params(self, params, n_params: int) -> tuple[np.ndarray, bool]:
         p = as_float_array(params, "params")
@@ -184,26 +207,31 @@ class DMP(_Spec):
         """Position of tau in the parameter vector (after the weights)."""
         return self.n_dims * self.n_basis
 
+    @property
+    def min_demo_samples(self) -> int:
+        """The fewest samples a demonstration needs: tau = (T - 1) dt must exceed the explicit
+        Euler stability limit alpha_z dt / 4, or the rollout diverges after the last sample
+        (14 for alpha_z = 48, whatever dt). :meth:`fit` refuses shorter ones."""
+        return self.core.min_demo_samples
+
+    @property
+    def layout(self) -> dict[str, slice]:
+        """Where each part sits in a parameter vector: w (flattened d x N, row-major), tau, g, y0."""
+        d, o = self.n_dims, self.n_dims * self.n_basis
+        return {"w": slice(0, o), "tau": slice(o, o + 1), "g": slice(o + 1, o + 1 + d),
+                "y0": slice(o + 1 + d, o + 1 + 2 * d)}
+
     def pack(self, w, tau, g, y0) -> np.ndarray:
         """w (B, d, N), tau (B,), g (B, d), y0 (B, d) -> params (B, P)."""
-        w = np.asarray(w, dtype=np.float64)
-        B = w.shape[0] if w.ndim == 3 else 0
-        _check_parts(self, {"w": (w, (B, self.n_dims, self.n_basis)), "tau": (tau, (B,)),
-                            "g": (g, (B, self.n_dims)), "y0": (y0, (B, self.n_dims))})
-        return np.concatenate(
-            [w.reshape(B, -1), np.reshape(tau, (B, 1)), np.reshape(g, (B, -1)), np.reshape(y0, (B, -1))], axis=1
-        )
+        return self._pack(w=w, tau=tau, g=g, y0=y0)
 
     def unpack(self, params) -> dict[str, np.ndarray]:
         """params (B, P) -> dict with w (B, d, N), tau (B,), g (B, d), y0 (B, d)."""
         p, _ = self._params(params, self.n_params)
-        d, N = self.n_dims, self.n_basis
-        return {
-            "w": p[:, : d * N].reshape(-1, d, N),
-            "tau": p[:, d * N],
-            "g": p[:, d * N + 1 : d * N + 1 + d],
-            "y0": p[:, d * N + 1 + d :],
-        }
+        parts = {name: p[:, sl] for name, sl in self.layout.items()}
+        parts["w"] = parts["w"].reshape(-1, self.n_dims, self.n_basis)
+        parts["tau"] = parts["tau"][:, 0]
+        return parts
 
     def fit(self, demos, lengths=None, threads: int = 0) -> np.ndarray:
         """Fits params (B, P) to demonstrations sampled every ``dt``.
@@ -213,7 +241,8 @@ class DMP(_Spec):
         weights solve the least-squares problem of (2.1) with forward-difference derivatives.
         With ``fit_method="trajectory"`` the weights instead minimise the trajectory loss (2.36)
         of the rollout directly. The rollout starts at rest (z_0 = 0): demonstrations should too
-        (y_1 = y_0), or the start is reproduced only approximately.
+        (y_1 = y_0), or the start is reproduced only approximately. Demonstrations shorter than
+        :attr:`min_demo_samples` are refused (their rollout would diverge).
         """
         demos, lengths = batch_and_lengths(demos, lengths, "demos", self.n_dims)
         return _core.dmp_fit(self.core, demos, lengths, self.dt, self.ridge, self.goal_floor,
@@ -258,21 +287,23 @@ class ALDMP(_Spec):
     def n_params(self) -> int:
         return self.n_dims * self.n_basis + 3 * self.n_dims
 
+    @property
+    def layout(self) -> dict[str, slice]:
+        """Where each part sits in a parameter vector: w (flattened d x N, row-major), g, y0, y'0."""
+        d, o = self.n_dims, self.n_dims * self.n_basis
+        return {"w": slice(0, o), "g": slice(o, o + d), "y0": slice(o + d, o + 2 * d),
+                "dy0": slice(o + 2 * d, o + 3 * d)}
+
     def pack(self, w, g, y0, dy0) -> np.ndarray:
         """w (B, d, N), g, y0, dy0 (B, d) -> params (B, P)."""
-        w = np.asarray(w, dtype=np.float64)
-        B = w.shape[0] if w.ndim == 3 else 0
-        _check_parts(self, {"w": (w, (B, self.n_dims, self.n_basis)), "g": (g, (B, self.n_dims)),
-                            "y0": (y0, (B, self.n_dims)), "dy0": (dy0, (B, self.n_dims))})
-        return np.concatenate([w.reshape(B, -1), *(np.reshape(v, (B, -1)) for v in (g, y0, dy0))], axis=1)
+        return self._pack(w=w, g=g, y0=y0, dy0=dy0)
 
     def unpack(self, params) -> dict[str, np.ndarray]:
         """params (B, P) -> dict with w (B, d, N), g, y0, dy0 (B, d)."""
         p, _ = self._params(params, self.n_params)
-        d, N = self.n_dims, self.n_basis
-        o = d * N
-        return {"w": p[:, :o].reshape(-1, d, N), "g": p[:, o : o + d], "y0": p[:, o + d : o + 2 * d],
-                "dy0": p[:, o + 2 * d :]}
+        parts = {name: p[:, sl] for name, sl in self.layout.items()}
+        parts["w"] = parts["w"].reshape(-1, self.n_dims, self.n_basis)
+        return parts
 
     def fit(self, paths, lengths=None, threads: int = 0) -> ALDMPFit:
         """Estimates normalized AL-DMPs from point sequences (2.22)-(2.26).
@@ -291,9 +322,7 @@ class ALDMP(_Spec):
         grid = as_float_array(grid, "grid", p.dtype)
         if grid.ndim == 1:
             grid = np.ascontiguousarray(np.broadcast_to(grid, (p.shape[0], grid.shape[0])))
-        if lengths is None:
-            lengths = np.full(p.shape[0], grid.shape[1], dtype=np.int64)
-        lengths = np.ascontiguousarray(lengths, dtype=np.int64)
+        lengths = as_lengths(lengths, p.shape[0], grid.shape[1])
         out = _core.aldmp_rollout(self.core, p, grid, lengths, derivatives, threads)
         if single:
             out = tuple(o[0] for o in out) if derivatives else out[0]

@@ -41,14 +41,24 @@ def basis(x: torch.Tensor, c: torch.Tensor, h: torch.Tensor, cutoff: float, deri
     return phi, dphi
 
 
+def _parts(spec, params: torch.Tensor) -> dict[str, torch.Tensor]:
+    """params (B, P) -> views named by ``spec.layout``; w as (B, d, N), tau as (B, 1)."""
+    parts = {name: params[:, sl] for name, sl in spec.layout.items()}
+    parts["w"] = parts["w"].reshape(-1, spec.n_dims, spec.n_basis)
+    return parts
+
+
 def _dmp_parts(spec: DMP, params: torch.Tensor):
-    d, N = spec.n_dims, spec.n_basis
-    w = params[:, : d * N].reshape(-1, d, N)
-    tau = params[:, d * N : d * N + 1]
-    g = params[:, d * N + 1 : d * N + 1 + d]
-    y0 = params[:, d * N + 1 + d :]
-    a = (g - y0) if spec.scale_forcing else torch.ones_like(g)
-    return w, tau, g, y0, a
+    p = _parts(spec, params)
+    a = (p["g"] - p["y0"]) if spec.scale_forcing else torch.ones_like(p["g"])
+    return p["w"], p["tau"], p["g"], p["y0"], a
+
+
+def unit_response_step(U, Uz, G, Gz, phi, step, az: float, bz: float):
+    """One Euler step of the unit responses to w_k (U, Uz) and to g (G, Gz): the twin of
+    ``cpp/src/unit_response.hpp`` (2.43)-(2.47), (2.62)-(2.66). Returns the new (U, Uz, G, Gz)."""
+    return (U + step * Uz, Uz + step * (az * (-bz * U - Uz) + phi),
+            G + step * Gz, Gz + step * az * (bz * (1 - G) - Gz))
 
 
 def dmp_rollout(spec: DMP, params: torch.Tensor, n_steps: int) -> torch.Tensor:
@@ -86,49 +96,52 @@ def dmp_rollout_vjp(spec: DMP, params: torch.Tensor, grad_y: torch.Tensor) -> to
     d, N = spec.n_dims, spec.n_basis
     n_steps = grad_y.shape[1]
     with torch.no_grad():
-        c, h_w = _basis_tensors(spec, params)
+        c, h = _basis_tensors(spec, params)
         w, tau, g, y0, a = _dmp_parts(spec, params)
         inv_tau = 1 / tau
-        h = dt * inv_tau  # (B, 1)
+        step = dt * inv_tau  # (B, 1)
         B = params.shape[0]
-        zeros = lambda *s: torch.zeros(B, *s, dtype=params.dtype, device=params.device)  # noqa: E731
-        x, dx, G, Gz = torch.ones(B, 1, dtype=params.dtype, device=params.device), zeros(1), zeros(1), zeros(1)
-        y, z, dy, dz = y0.clone(), zeros(d), zeros(d), zeros(d)
-        U, V = zeros(N), zeros(N)
+        zeros = lambda *s: torch.zeros(B, *s, dtype=params.dtype, device=params.device)
+        x, x_tau, G, Gz = torch.ones(B, 1, dtype=params.dtype, device=params.device), zeros(1), zeros(1), zeros(1)
+        y, z, y_tau, z_tau = y0.clone(), zeros(d), zeros(d), zeros(d)
+        U, Uz = zeros(N), zeros(N)
         M, eG, e_sum, e_tau = zeros(d, N), zeros(d), zeros(d), zeros(1)
         for i in range(n_steps):
             e = grad_y[:, i]
             M += e[:, :, None] * U[:, None, :]
             eG += G * e
             e_sum += e
-            e_tau += (e * dy).sum(1, keepdim=True)
+            e_tau += (e * y_tau).sum(1, keepdim=True)
             if i + 1 == n_steps:
                 break
-            phi, dphi = basis(x[:, 0], c, h_w, spec.rbf_cutoff, derivative=True)
+            phi, dphi = basis(x[:, 0], c, h, spec.rbf_cutoff, derivative=True)
             f = torch.einsum("bdn,bn->bd", w, phi)
-            df = dx * torch.einsum("bdn,bn->bd", w, dphi)
+            f_tau = x_tau * torch.einsum("bdn,bn->bd", w, dphi)
             zdot = (az * (bz * (g - y) - z) + a * f) * inv_tau
-            dz_next = dz + h * (az * (-bz * dy - dz) + a * df - zdot)
-            dy = dy + h * (dz - inv_tau * z)
-            dz = dz_next
-            dx = dx * (1 - ax * h) + ax * h * inv_tau * x
-            U, V = U + h * V, V + h * (az * (-bz * U - V) + phi)
-            G, Gz = G + h * Gz, Gz + h * az * (bz * (1 - G) - Gz)
-            y = y + h * z
+            z_tau_next = z_tau + step * (az * (-bz * y_tau - z_tau) + a * f_tau - zdot)
+            y_tau = y_tau + step * (z_tau - inv_tau * z)
+            z_tau = z_tau_next
+            x_tau = x_tau * (1 - ax * step) + ax * step * inv_tau * x
+            U, Uz, G, Gz = unit_response_step(U, Uz, G, Gz, phi, step, az, bz)
+            y = y + step * z
             z = z + dt * zdot
-            x = x * (1 - ax * h)
+            x = x * (1 - ax * step)
         gw = a[:, :, None] * M
         gg, gy0 = eG, e_sum - eG
         if spec.scale_forcing:
             wM = (w * M).sum(2)
             gg, gy0 = gg + wM, gy0 - wM
-        return torch.cat([gw.reshape(B, -1), e_tau, gg, gy0], dim=1)
+        return _assemble(spec, B, w=gw, tau=e_tau, g=gg, y0=gy0)
+
+
+def _assemble(spec, batch: int, **parts) -> torch.Tensor:
+    """The inverse of _parts: per-part gradients -> (B, P) in ``spec.layout`` order."""
+    return torch.cat([parts[name].reshape(batch, -1) for name in spec.layout], dim=1)
 
 
 def _aldmp_parts(spec: ALDMP, params: torch.Tensor):
-    d, N = spec.n_dims, spec.n_basis
-    o = d * N
-    return params[:, :o].reshape(-1, d, N), params[:, o : o + d], params[:, o + d : o + 2 * d], params[:, o + 2 * d :]
+    p = _parts(spec, params)
+    return p["w"], p["g"], p["y0"], p["dy0"]
 
 
 def aldmp_rollout(spec: ALDMP, params: torch.Tensor, grid: torch.Tensor) -> torch.Tensor:
@@ -165,9 +178,9 @@ def aldmp_unit_responses(spec: ALDMP, grid: torch.Tensor) -> torch.Tensor:
     with torch.no_grad():
         c, h = _basis_tensors(spec, grid)
         B, N = grid.shape[0], spec.n_basis
-        zeros = lambda *s: torch.zeros(B, *s, dtype=grid.dtype, device=grid.device)  # noqa: E731
+        zeros = lambda *s: torch.zeros(B, *s, dtype=grid.dtype, device=grid.device)
         x = torch.ones(B, dtype=grid.dtype, device=grid.device)
-        U, V, G, Gz, Z, Zz = zeros(N), zeros(N), zeros(1), zeros(1), zeros(1), zeros(1) + 1
+        U, Uz, G, Gz, Z, Zz = zeros(N), zeros(N), zeros(1), zeros(1), zeros(1), zeros(1) + 1
         rows = []
         for i in range(grid.shape[1]):
             rows.append(torch.cat([U, G, 1 - G, Z], dim=1))
@@ -175,8 +188,7 @@ def aldmp_unit_responses(spec: ALDMP, grid: torch.Tensor) -> torch.Tensor:
                 break
             ds = (grid[:, i + 1] - grid[:, i])[:, None]
             phi = basis(x, c, h, spec.rbf_cutoff)
-            U, V = U + ds * V, V + ds * (az * (-bz * U - V) + phi)
-            G, Gz = G + ds * Gz, Gz + ds * az * (bz * (1 - G) - Gz)
+            U, Uz, G, Gz = unit_response_step(U, Uz, G, Gz, phi, ds, az, bz)
             Z, Zz = Z + ds * Zz, Zz + ds * az * (-bz * Z - Zz)
             x = x * (1 - ax * ds[:, 0])
         return torch.stack(rows, dim=1)
@@ -194,4 +206,5 @@ def aldmp_rollout_vjp(spec: ALDMP, params: torch.Tensor, grid: torch.Tensor, gra
         A = aldmp_unit_responses(spec, grid)                 # (B, n, N + 3)
         Gp = torch.einsum("bnk,bnd->bkd", A, grad_y)         # d/d[w; g; y0; y'0] per dimension
         N = spec.n_basis
-        return torch.cat([Gp[:, :N].transpose(1, 2).reshape(params.shape[0], -1), Gp[:, N], Gp[:, N + 1], Gp[:, N + 2]], dim=1)
+        return _assemble(spec, params.shape[0], w=Gp[:, :N].transpose(1, 2), g=Gp[:, N], y0=Gp[:, N + 1],
+                         dy0=Gp[:, N + 2])

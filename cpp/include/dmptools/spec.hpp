@@ -1,6 +1,8 @@
 // Constants and parameter layout shared by DMPs and normalized AL-DMPs.
 #pragma once
 
+#include <cmath>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -33,5 +35,11 @@ struct Spec {
   int aldmp_y0_index() const { return n_dims * n_basis() + n_dims; }
   int aldmp_dy0_index() const { return n_dims * n_basis() + 2 * n_dims; }
 };
+
+// The fewest samples T of a demonstration whose tau = (T - 1) dt exceeds the explicit Euler
+// stability limit alpha_z dt / 4 (independent of dt): 14 for alpha_z = 48.
+inline std::int64_t min_demo_samples(const Spec& spec) {
+  return static_cast<std::int64_t>(std::floor(spec.alpha_z / 4)) + 2;
+}
 
 }  // namespace dmptools

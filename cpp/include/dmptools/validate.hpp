@@ -18,7 +18,8 @@ void check_lengths(const std::int64_t* lengths, std::ptrdiff_t batch, std::ptrdi
 
 template <class S>
 void check_finite(const S* data, std::ptrdiff_t rows, std::ptrdiff_t cols, const std::string& name);
-// Finite values in the first lengths[b] rows of each (t_max, d) block of a padded array.
+// Finite values in the first lengths[b] rows (all rows without lengths) of each (t_max, d) block
+// of a padded array; a failure names [b, i, l].
 template <class S>
 void check_finite_padded(const S* data, std::ptrdiff_t batch, std::ptrdiff_t t_max, std::ptrdiff_t d,
                          const std::int64_t* lengths, const std::string& name);

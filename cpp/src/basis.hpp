@@ -4,7 +4,7 @@
 #include <limits>
 #include <vector>
 
-#include "dmptools/lanes.hpp"
+#include "lanes.hpp"
 #include "dmptools/spec.hpp"
 
 namespace dmptools {

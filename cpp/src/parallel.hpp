@@ -1,32 +1,55 @@
-// SIMD across samples: W samples of a batch are integrated together, one per lane of a
-// fixed-size Eigen array, so every operation of the (scalar, per-sample) recurrences is one
-// vector instruction and no reduction ever crosses lanes.
+// Batches over threads: samples grouped into SIMD lane groups (longest first), and a parallel-for
+// whose threads take the next item from a shared counter, so a ragged batch sorted longest first
+// spreads its long samples over every thread instead of handing them all to the first one.
 #pragma once
 
-#include <Eigen/Core>
 #include <algorithm>
+#include <atomic>
+#include <cstddef>
 #include <cstdint>
-#include <limits>
+#include <exception>
 #include <numeric>
+#include <thread>
 #include <type_traits>
 #include <vector>
 
-#include "dmptools/parallel.hpp"
-#include "dmptools/spec.hpp"
-
 namespace dmptools {
 
-// Two packets per lane vector: enough independent work to hide the latency of exp().
-template <class S>
-constexpr int lane_width() {
-  return 2 * Eigen::internal::packet_traits<S>::size;
+// Number of threads worth using for `n` independent items of roughly `work` flops each.
+inline int effective_threads(int requested, std::ptrdiff_t n, double work_per_item) {
+  if (requested <= 0) requested = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  // Starting a thread costs tens of microseconds: do not split tiny batches.
+  const double min_work_per_thread = 2e5;
+  const auto useful = static_cast<std::ptrdiff_t>(n * work_per_item / min_work_per_thread);
+  return static_cast<int>(std::max<std::ptrdiff_t>(1, std::min<std::ptrdiff_t>({requested, n, useful})));
 }
 
-template <class S, int W>
-using Lane = Eigen::Array<S, W, 1>;
-
-template <class S, int W>
-using LaneVec = std::vector<Lane<S, W>, Eigen::aligned_allocator<Lane<S, W>>>;
+// Calls fn(i) for i in [0, n) on `threads` threads, each taking the next i in order (dynamic
+// scheduling); after an exception no new item starts, and the first one is rethrown.
+template <class F>
+void parallel_for(std::ptrdiff_t n, int threads, F&& fn) {
+  if (threads <= 1 || n <= 1) {
+    for (std::ptrdiff_t i = 0; i < n; ++i) fn(i);
+    return;
+  }
+  threads = static_cast<int>(std::min<std::ptrdiff_t>(threads, n));
+  std::atomic<std::ptrdiff_t> next{0};
+  std::vector<std::exception_ptr> errors(threads);
+  auto work = [&](int t) {
+    try {
+      for (std::ptrdiff_t i; (i = next.fetch_add(1, std::memory_order_relaxed)) < n;) fn(i);
+    } catch (...) {
+      errors[t] = std::current_exception();
+      next.store(n, std::memory_order_relaxed);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+  work(0);  // the calling thread works too
+  for (auto& th : pool) th.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+}
 
 // Samples grouped W at a time, longest first, so that lanes of a group have similar lengths.
 // Lanes past the end of the batch repeat the group's last sample; their results are dropped.

@@ -3,7 +3,7 @@
 
 #include <cstdint>
 
-#include "dmptools/lanes.hpp"
+#include "lanes.hpp"
 
 namespace dmptools {
 
