@@ -76,12 +76,20 @@ def test_lengths_out_of_range():
         _core.dmp_trajectory_loss(SPEC.core, good_params().numpy(), targets.numpy(), np.array([30, 31]), 0.01)
 
 
-def test_non_finite_targets_inside_lengths_only():
+@pytest.mark.parametrize("backend", ["cpp", "torch"])
+def test_non_finite_targets_inside_lengths_only(backend):
     targets = torch.zeros(2, 30, 2, dtype=torch.float64)
     targets[1, 20, 0] = float("nan")
-    ops.dmp_trajectory_loss(good_params(), targets, SPEC, torch.tensor([30, 20]))  # padding: ignored
-    with pytest.raises(ValueError, match=r"targets\[1, 20, 0\] = nan"):
-        ops.dmp_trajectory_loss(good_params(), targets, SPEC, torch.tensor([30, 21]))
+    ops.dmp_trajectory_loss(good_params(), targets, SPEC, torch.tensor([30, 20]), backend=backend)  # padding
+    with pytest.raises(ValueError, match=r"targets\[1, 20, 0\] = nan: values must be finite"):
+        ops.dmp_trajectory_loss(good_params(), targets, SPEC, torch.tensor([30, 21]), backend=backend)
+    grid = torch.linspace(0, 1, 30, dtype=torch.float64).expand(2, -1)
+    p = torch.zeros(2, AL.n_params, dtype=torch.float64)
+    ops.aldmp_path_loss(p, targets, grid, AL, torch.tensor([30, 20]), backend=backend)
+    with pytest.raises(ValueError, match=r"targets\[1, 20, 0\] = nan: values must be finite"):
+        ops.aldmp_path_loss(p, targets, grid, AL, torch.tensor([30, 21]), backend=backend)
+    with pytest.raises(ValueError, match=r"targets\[1, 20, 0\] = nan: values must be finite"):
+        ops.aldmp_path_loss(p, targets, grid[0], AL, backend=backend)
 
 
 def test_target_shape_mismatch():
@@ -100,9 +108,11 @@ def test_core_rejects_wrong_dtype_and_shape_directly():
 def test_grid_must_start_at_zero_and_not_decrease(backend):
     p = torch.zeros(1, 56, dtype=torch.float64)
     with pytest.raises(ValueError, match=r"grid\[0, 0\] = 0.1.*starts at 0"):
-        ops.aldmp_rollout(p, torch.tensor([[0.1, 0.5, 1.0]], dtype=torch.float64), AL, torch.tensor([3]), backend=backend)
+        ops.aldmp_rollout(p, torch.tensor([[0.1, 0.5, 1.0]], dtype=torch.float64), AL, torch.tensor([3]),
+                          backend=backend)
     with pytest.raises(ValueError, match=r"grid\[0\] decreases at index 2"):
-        ops.aldmp_rollout(p, torch.tensor([[0.0, 0.5, 0.4]], dtype=torch.float64), AL, torch.tensor([3]), backend=backend)
+        ops.aldmp_rollout(p, torch.tensor([[0.0, 0.5, 0.4]], dtype=torch.float64), AL, torch.tensor([3]),
+                          backend=backend)
 
 
 def test_aldmp_fit_needs_distinct_points():
@@ -132,15 +142,55 @@ def test_spec_round_trips_through_json():
     import json
 
     for spec in (DMP(scale_forcing=True, n_basis=7, dt=0.02), ALDMP(n_dims=3)):
-        again = DMP.from_dict(json.loads(spec.to_json()))
+        again = type(spec).from_dict(json.loads(spec.to_json()))
         assert again == spec and type(again) is type(spec)
+    with pytest.raises(ValueError, match="describes a ALDMP, not a DMP"):
+        DMP.from_dict(ALDMP().to_dict())
 
 
 def test_backend_name_and_device_checks():
     with pytest.raises(ValueError, match="backend must be one of"):
         ops.dmp_rollout(good_params(), SPEC, 10, backend="cuda")
     with pytest.raises(ValueError, match="needs float32/float64 CPU tensors"):
-        ops.dmp_rollout(good_params().half(), SPEC, 10, backend="cpp")
+        ops.dmp_rollout(good_params().to("meta"), SPEC, 10, backend="cpp")
+
+
+@pytest.mark.parametrize("dtype", [torch.float16, torch.bfloat16])
+@pytest.mark.parametrize("backend", ["auto", "cpp", "torch"])
+def test_half_precision_is_computed_in_float32(dtype, backend):
+    p = good_params()
+    targets = ops.dmp_rollout(p, SPEC, 40).detach() + 1.0
+    half = p.to(dtype).requires_grad_()
+    y = ops.dmp_rollout(half, SPEC, 40, backend=backend)
+    assert y.dtype == dtype
+    reference = ops.dmp_rollout(half.detach().double(), SPEC, 40)  # the same (rounded) parameters
+    assert (y.double() - reference).abs().max() <= 2 * torch.finfo(dtype).eps * reference.abs().max()
+    loss = ops.dmp_trajectory_loss(half, targets.to(dtype), SPEC, backend=backend)
+    loss.backward()
+    assert loss.dtype == dtype and half.grad.dtype == dtype and torch.isfinite(half.grad.float()).all()
+    q = half.detach().double().requires_grad_()
+    ops.dmp_trajectory_loss(q, targets.to(dtype).double(), SPEC).backward()
+    torch.testing.assert_close(half.grad.double(), q.grad, rtol=0.02, atol=0.02 * q.grad.abs().max().item())
+
+
+def test_lengths_must_be_integers_everywhere():
+    with pytest.raises(TypeError, match="lengths must be integers, got float64"):
+        AL.rollout(np.zeros((1, AL.n_params)), np.linspace(0, 1, 20)[None], lengths=[10.7])
+    with pytest.raises(TypeError, match="lengths must be integers, got torch.float32"):
+        ops.aldmp_rollout(torch.zeros(1, AL.n_params, dtype=torch.float64), torch.linspace(0, 1, 20)[None],
+                          AL, lengths=torch.tensor([10.7]))
+    with pytest.raises(ValueError, match=r"lengths\[0\] = 21 is outside \[1, 20\]"):
+        AL.rollout(np.zeros((1, AL.n_params)), np.linspace(0, 1, 20)[None], lengths=[21])
+
+
+def test_a_demonstration_too_short_for_a_stable_rollout_is_refused():
+    spec = DMP()
+    assert spec.min_demo_samples == 14 and DMP(alpha_z=50.0).min_demo_samples == 14
+    y = np.stack([np.linspace(0, 10, 30), np.linspace(0, 5, 30) ** 2], 1)
+    spec.fit([y[:14]])
+    message = r"demos\[1\] has 13 samples.*stability limit alpha_z dt / 4 = 0.12.*at least 14"
+    with pytest.raises(ValueError, match=message):
+        spec.fit([y, y[:13]])
 
 
 def test_targets_requiring_grad_are_refused():
@@ -163,7 +213,8 @@ def test_grid_requiring_grad_and_float_lengths_are_refused():
     with pytest.raises(ValueError, match="grid must not require grad"):
         ops.aldmp_rollout(p, grid, AL)
     with pytest.raises(TypeError, match="lengths must be integers"):
-        ops.dmp_trajectory_loss(good_params(), torch.zeros(2, 30, 2, dtype=torch.float64), SPEC, torch.tensor([30.0, 20.5]))
+        ops.dmp_trajectory_loss(good_params(), torch.zeros(2, 30, 2, dtype=torch.float64), SPEC,
+                                torch.tensor([30.0, 20.5]))
     with pytest.raises(ValueError, match="n_steps must be an integer"):
         ops.dmp_rollout(good_params(), SPEC, 10.5)
 
@@ -178,3 +229,16 @@ def test_schedule_needs_whole_steps():
 def test_fit_with_too_short_padded_array_names_the_problem():
     with pytest.raises(ValueError, match="demos has 2 samples per sequence; a fit needs at least 3"):
         SPEC.fit(np.zeros((1, 2, 2)))
+
+
+def test_every_bound_function_has_a_stub_and_a_docstring():
+    import ast
+    from pathlib import Path
+
+    stub = ast.parse((Path(_core.__file__).parent / "_core.pyi").read_text())
+    stubbed = {n.name for n in stub.body if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
+    bound = {name for name in dir(_core) if not name.startswith("_")}
+    assert bound == stubbed
+    for name in bound - {"Spec"}:  # a written docstring besides pybind11's typed signature lines
+        lines = getattr(_core, name).__doc__.splitlines()
+        assert any(line.startswith(f"{name}(") and "numpy" not in line and "->" in line for line in lines), name

@@ -47,9 +47,20 @@ def batch_and_lengths(data, lengths, name: str, n_dims: int, dtype=None):
     data = as_float_array(data, name, dtype)
     if data.ndim != 3 or data.shape[2] != n_dims:
         raise ValueError(f"{name} must have shape (batch, T, {n_dims}), got {data.shape}")
+    return data, as_lengths(lengths, data.shape[0], data.shape[1])
+
+
+def as_lengths(lengths, batch: int, t_max: int) -> np.ndarray:
+    """Lengths (B,) as int64, all of them (not None) by default; floats and bools are refused
+    (10.7 would be truncated), as are lengths outside [1, t_max] (the same rule as the torch ops)."""
     if lengths is None:
-        lengths = np.full(data.shape[0], data.shape[1], dtype=np.int64)
-    lengths = np.ascontiguousarray(lengths, dtype=np.int64)
-    if lengths.shape != (data.shape[0],):
-        raise ValueError(f"lengths must have shape ({data.shape[0]},), got {lengths.shape}")
-    return data, lengths
+        return np.full(batch, t_max, dtype=np.int64)
+    arr = np.asarray(lengths)
+    if arr.dtype.kind not in "iu":
+        raise TypeError(f"lengths must be integers, got {arr.dtype}")
+    if arr.shape != (batch,):
+        raise ValueError(f"lengths must have shape ({batch},), got {arr.shape}")
+    bad = np.flatnonzero((arr < 1) | (arr > t_max))
+    if len(bad):
+        raise ValueError(f"lengths[{bad[0]}] = {int(arr[bad[0]])} is outside [1, {t_max}] (the padded length)")
+    return np.ascontiguousarray(arr, dtype=np.int64)

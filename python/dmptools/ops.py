@@ -85,6 +85,28 @@ def _lengths(lengths, batch: int, t_max: int) -> torch.Tensor:
     return lengths
 
 
+_HALF = (torch.float16, torch.bfloat16)
+
+
+def _float32_for_half(op):
+    """Runs ``op`` in float32 when params are float16 / bfloat16 and casts the result back: the
+    integrators are not accurate in half precision (a rollout drifts by pixels, gradients overflow)."""
+    @functools.wraps(op)
+    def wrapper(params, *args, **kwargs):
+        if isinstance(params, torch.Tensor) and params.dtype in _HALF:
+            return op(params.float(), *args, **kwargs).to(params.dtype)
+        return op(params, *args, **kwargs)
+    return wrapper
+
+
+def _check_finite_targets(targets: torch.Tensor, lengths: torch.Tensor, name: str = "targets") -> None:
+    """Finite values within each sample's length (the torch path; the C++ core checks its own)."""
+    valid = _mask(lengths, targets.shape[1], targets).bool()
+    if not torch.isfinite(targets[valid]).all():
+        b, i, k = (~torch.isfinite(targets) & valid[:, :, None]).nonzero()[0].tolist()
+        raise ValueError(f"{name}[{b}, {i}, {k}] = {targets[b, i, k].item()}: values must be finite")
+
+
 def _check_not_differentiable(t: torch.Tensor, name: str) -> None:
     if isinstance(t, torch.Tensor) and t.requires_grad:
         raise ValueError(f"{name} must not require grad: the ops treat it as a constant; pass {name}.detach()")
@@ -172,6 +194,7 @@ class _DMPTrajectoryLossCpp(_FusedLoss):
             spec.core, _np(params), _np(targets), _np(lengths), spec.dt, True, _threads()), 4)
 
 
+@_float32_for_half
 def dmp_rollout(params: torch.Tensor, spec: DMP, n_steps: int, backend: str = "auto") -> torch.Tensor:
     """Differentiable DMP rollout: params (B, P) -> positions (B, n_steps, d) at t_i = i * spec.dt."""
     _check_params(params, spec.n_params)
@@ -183,6 +206,7 @@ def dmp_rollout(params: torch.Tensor, spec: DMP, n_steps: int, backend: str = "a
     return _DMPRolloutTorch.apply(params, spec, int(n_steps))
 
 
+@_float32_for_half
 def dmp_trajectory_loss(
     params: torch.Tensor, targets: torch.Tensor, spec: DMP, lengths=None, reduction: str = "mean",
     backend: str = "auto",
@@ -200,6 +224,7 @@ def dmp_trajectory_loss(
         losses = _DMPTrajectoryLossCpp.apply(params, targets, lengths, spec)
     else:
         _check_values_torch(params, spec.tau_index)
+        _check_finite_targets(targets, lengths)
         y = _DMPRolloutTorch.apply(params, spec, targets.shape[1])
         losses = _masked_half_mse(y, targets, lengths)
     return _reduce(losses, reduction)
@@ -313,6 +338,7 @@ def _grid_batch(grid: torch.Tensor, params: torch.Tensor, lengths):
     return grid.to(params.dtype).contiguous(), _lengths(lengths, params.shape[0], grid.shape[1])
 
 
+@_float32_for_half
 def aldmp_rollout(params: torch.Tensor, grid: torch.Tensor, spec: ALDMP, lengths=None,
                   backend: str = "auto") -> torch.Tensor:
     """Differentiable normalized AL-DMP rollout: params (B, P) -> path (B, n, d).
@@ -336,6 +362,7 @@ def aldmp_rollout(params: torch.Tensor, grid: torch.Tensor, spec: ALDMP, lengths
     return _ALDMPRolloutTorch.apply(params, grid, lengths, spec)
 
 
+@_float32_for_half
 def aldmp_path_loss(params: torch.Tensor, targets: torch.Tensor, grid: torch.Tensor, spec: ALDMP,
                     lengths=None, reduction: str = "mean", backend: str = "auto") -> torch.Tensor:
     """Path loss (2.60): E_b = 1 / (2 n_b) sum_{i < n_b} |y(s_i) - target_i|^2, reduced over b.
@@ -355,8 +382,7 @@ def aldmp_path_loss(params: torch.Tensor, targets: torch.Tensor, grid: torch.Ten
             A = _basis_matrix(grid.to(params.dtype), spec, backend)
             losses = _ALDMPPathLossSharedCpp.apply(params, A, targets, spec)
         else:
-            if not torch.isfinite(targets).all():
-                raise ValueError("targets must be finite")
+            _check_finite_targets(targets, torch.full((targets.shape[0],), targets.shape[1]))
             y = aldmp_rollout(params, grid, spec, backend=backend)
             losses = 0.5 * ((y - targets) ** 2).sum((1, 2)) / grid.shape[0]
         return _reduce(losses, reduction)
@@ -368,6 +394,7 @@ def aldmp_path_loss(params: torch.Tensor, targets: torch.Tensor, grid: torch.Ten
     if _use_cpp(backend, params, grid, targets):
         losses = _ALDMPPathLossCpp.apply(params, grid, lengths, targets, spec)
     else:
+        _check_finite_targets(targets, lengths)
         y = aldmp_rollout(params, grid, spec, lengths=lengths, backend="torch")
         losses = _masked_half_mse(y, targets, lengths)
     return _reduce(losses, reduction)
