@@ -16,8 +16,8 @@ from dmptools.cli import app
 from dmptools.digits import DatasetError, DigitSettings, generate_digits, load_dataset
 from dmptools.digits import render as R
 from dmptools.digits.backgrounds import TEST_SOURCES, TRAIN_SOURCES, background_bank, composite
-from dmptools.digits.dataset import write_npz_atomic
-from dmptools.digits.generate import uniform_path
+from dmptools.fileio import write_npz_atomic
+from dmptools.digits.assemble import uniform_path
 
 # Fit bounds (max over samples of max |rollout - data|, px), measured on 2000 samples per digit
 # (docs/datasets.md). DMP: the digits with corners taken at speed (3, 4, 5) need a pixel;
@@ -138,7 +138,7 @@ def test_vts_changes_timing_not_path():
         # ... same path, up to the chords of two different samplings of its curves
         np.testing.assert_allclose(uniform_path(a, 200), uniform_path(b, 200), atol=0.15)
     # normalized AL-DMPs encode the path only: their parameters move far less than the DMPs'
-    change = lambda a, b: np.abs(a - b).max() / np.abs(a).max()  # noqa: E731
+    change = lambda a, b: np.abs(a - b).max() / np.abs(a).max()
     assert change(plain.aldmp_params, vts.aldmp_params) < 0.5 * change(plain.dmp_params, vts.dmp_params)
 
 
@@ -155,7 +155,8 @@ def test_fitted_dmps_reproduce_trajectories(fits_large):
     spec = fits_large.dmp_spec
     traj = fits_large.trajectories[0]
     roll = spec.rollout(fits_large.dmp_params[0], len(traj))
-    assert np.linalg.norm(roll - traj, axis=1).max() == pytest.approx(fits_large.dmp_error[0], abs=1e-4)  # float32 storage
+    # float32 storage
+    assert np.linalg.norm(roll - traj, axis=1).max() == pytest.approx(fits_large.dmp_error[0], abs=1e-4)
 
 
 def test_fitted_aldmps_reproduce_paths_of_the_smooth_digits(fits_large):
@@ -178,7 +179,7 @@ def test_same_seed_same_bytes_other_seed_other_data(tmp_path):
     a = generate_digits(DigitSettings(n_per_digit=3, seed=11)).save(tmp_path / "a.npz")
     b = generate_digits(DigitSettings(n_per_digit=3, seed=11)).save(tmp_path / "b.npz")
     c = generate_digits(DigitSettings(n_per_digit=3, seed=12)).save(tmp_path / "c.npz")
-    digest = lambda p: hashlib.sha256(p.read_bytes()).hexdigest()  # noqa: E731
+    digest = lambda p: hashlib.sha256(p.read_bytes()).hexdigest()
     assert digest(a) == digest(b) != digest(c)
 
 
@@ -214,11 +215,12 @@ def test_corrupted_and_foreign_files_get_clear_errors(tmp_path, plain):
             load_dataset(tmp_path / name)
     manifest = dict(plain.manifest, version=99)
     arrays = {n: getattr(plain, n) for n in plain.ARRAYS}
-    write_npz_atomic(tmp_path / "v99.npz", {**arrays, "manifest": np.frombuffer(json.dumps(manifest).encode(), np.uint8)})
+    as_bytes = lambda m: np.frombuffer(json.dumps(m).encode(), np.uint8)
+    write_npz_atomic(tmp_path / "v99.npz", {**arrays, "manifest": as_bytes(manifest)})
     with pytest.raises(DatasetError, match="format version 99"):
         load_dataset(tmp_path / "v99.npz")
     arrays["labels"] = arrays["labels"][:-1]
-    write_npz_atomic(tmp_path / "shape.npz", {**arrays, "manifest": np.frombuffer(json.dumps(plain.manifest).encode(), np.uint8)})
+    write_npz_atomic(tmp_path / "shape.npz", {**arrays, "manifest": as_bytes(plain.manifest)})
     with pytest.raises(DatasetError, match="shape"):
         load_dataset(tmp_path / "shape.npz")
     with pytest.raises(FileNotFoundError):

@@ -70,3 +70,62 @@ def test_a_preview_must_be_png(tmp_path):
     r = CliRunner().invoke(app, ["gen-data", "digits", "--n-per-digit", "1", "--out", str(tmp_path / "d.npz"),
                                  "--preview", str(tmp_path / "p.jpg")])
     assert r.exit_code == 2 and "give a .png path" in _text(r.output) and not (tmp_path / "d.npz").exists()
+
+
+_WRITER = """
+import sys, time
+from dmptools.fileio import atomic_file, clean_exit_on_signals
+clean_exit_on_signals()
+with atomic_file(sys.argv[1]) as f:
+    f.write(b"new, half written")
+    f.flush()
+    print("writing", flush=True)
+    time.sleep(60)
+"""
+
+
+def _start_writer(target):
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-c", _WRITER, str(target)], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline() == "writing\n"
+    return proc
+
+
+def _temporaries(folder):
+    return sorted(p.name for p in folder.iterdir() if p.name.endswith(".tmp"))
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGHUP"])
+def test_a_terminated_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path, sig):
+    import signal
+
+    target = tmp_path / "d.npz"
+    target.write_bytes(b"old")
+    proc = _start_writer(target)
+    assert len(_temporaries(tmp_path)) == 1
+    proc.send_signal(getattr(signal, sig))
+    assert proc.wait(timeout=30) == 128 + getattr(signal, sig)
+    assert target.read_bytes() == b"old" and _temporaries(tmp_path) == []
+
+
+def test_after_kill_9_the_next_write_removes_the_dead_writers_temporary(tmp_path):
+    target = tmp_path / "d.npz"
+    target.write_bytes(b"old")
+    proc = _start_writer(target)
+    proc.kill()
+    proc.wait(timeout=30)
+    left = _temporaries(tmp_path)
+    assert len(left) == 1 and target.read_bytes() == b"old"  # nothing can clean up after SIGKILL ...
+    alive = _start_writer(target)  # ... a writer still at work keeps its file ...
+    other = tmp_path / ".d.npz.other.npz.tmp"  # ... and files that are not this target's temporaries stay
+    other.write_bytes(b"x")
+    try:
+        with atomic_file(target) as f:  # ... but the next write removes the dead one's
+            f.write(b"new")
+        assert target.read_bytes() == b"new"
+        assert left[0] not in _temporaries(tmp_path) and len(_temporaries(tmp_path)) == 2
+    finally:
+        alive.kill()
+        alive.wait(timeout=30)

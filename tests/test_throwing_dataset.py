@@ -57,7 +57,7 @@ def test_file_round_trip_and_bad_files(data, tmp_path):
     assert back.manifest == data.manifest and back.arm == data.arm
     assert path.read_bytes() == data.save(tmp_path / "again.npz").read_bytes()  # same content, same bytes
     (tmp_path / "junk.npz").write_bytes(b"junk")
-    with pytest.raises(DatasetError, match="not a readable"):
+    with pytest.raises(DatasetError, match="junk.npz is not a throwing dataset .dmptools-throwing.: it is not an .npz"):
         load_dataset(tmp_path / "junk.npz")
     from dmptools.digits import DigitSettings, generate_digits
 

@@ -1,13 +1,24 @@
-"""Atomic file writes: a killed run leaves the old file or the new one, never half a file."""
+"""Atomic file writes (a killed run leaves the old file or the new one, never half a file) and the
+deterministic ``.npz`` container with a JSON manifest that every dmptools data file uses."""
 
 from __future__ import annotations
 
+import glob
+import io
+import json
 import os
+import re
+import signal
 import tempfile
+import zipfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import BinaryIO
+
+import numpy as np
+
+_ZIP_TIME = (1980, 1, 1, 0, 0, 0)  # fixed, so the same data gives the same bytes
 
 
 def _umask() -> int:
@@ -35,9 +46,11 @@ def writable_file(path: str | os.PathLike, error: type[Exception] = ValueError) 
 def atomic_file(path: str | os.PathLike) -> Iterator[BinaryIO]:
     """Yields a binary file in ``path``'s folder; on success it is flushed, synced and renamed
     over ``path``, on any error it is removed. ``path`` must be a regular file or new
-    (writable_file)."""
+    (writable_file). Temporary files that killed writers of the same target left behind are
+    removed first; :func:`clean_exit_on_signals` makes SIGTERM and SIGHUP clean up too."""
     path = writable_file(path, OSError)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    _remove_stale_temporaries(path)
+    fd, tmp = tempfile.mkstemp(prefix=f"{_temporary_prefix(path)}{os.getpid()}.", suffix=".tmp", dir=path.parent)
     try:
         os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; a written file gets what open() gives
         with os.fdopen(fd, "wb") as f:
@@ -48,6 +61,46 @@ def atomic_file(path: str | os.PathLike) -> Iterator[BinaryIO]:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+_TEMPORARY = re.compile(r"(?:(?P<pid>\d+)\.)?[A-Za-z0-9_]{8}\.tmp")  # older versions wrote no pid
+
+
+def _temporary_prefix(path: Path) -> str:
+    return f".{path.name}."
+
+
+def _remove_stale_temporaries(path: Path) -> None:
+    """Removes ``.NAME.PID.XXXX.tmp`` files of this target whose writer process is gone."""
+    prefix = _temporary_prefix(path)
+    for tmp in path.parent.glob(f"{glob.escape(prefix)}*.tmp"):
+        m = _TEMPORARY.fullmatch(tmp.name[len(prefix):])
+        if m is None or (m["pid"] and _alive(int(m["pid"]))):
+            continue  # another target's file, or a writer still at work
+        tmp.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # exists, owned by someone else
+    return True
+
+
+def clean_exit_on_signals() -> None:
+    """SIGTERM and SIGHUP raise SystemExit(128 + signal) in the main thread instead of killing the
+    process outright, so temporary files are removed as after Ctrl-C. Handlers set by someone
+    else are left alone."""
+
+    def _exit(signum, frame):
+        raise SystemExit(128 + signum)
+
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        if signal.getsignal(sig) == signal.SIG_DFL:
+            signal.signal(sig, _exit)
 
 
 def writable_dir(path: str | os.PathLike, error: type[Exception] = ValueError) -> Path:
@@ -67,10 +120,65 @@ def writable_dir(path: str | os.PathLike, error: type[Exception] = ValueError) -
 
 def save_figure(fig, path: str | os.PathLike) -> Path:
     """A matplotlib figure written as PNG, atomically."""
-    import io
-
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     with atomic_file(path) as f:
         f.write(buf.getvalue())
     return Path(path)
+
+
+def write_npz_atomic(path: str | os.PathLike, arrays: dict[str, np.ndarray]) -> Path:
+    """Deterministic .npz (fixed zip timestamps, fixed order, deflate) written to a temporary
+    file in the target folder, flushed, then renamed over ``path``: a killed run leaves either
+    the old file or the new one, never half a file."""
+    path = Path(path)
+    with atomic_file(path) as f, zipfile.ZipFile(f, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+        for name in sorted(arrays):
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            buf = io.BytesIO()
+            np.lib.format.write_array(buf, np.asarray(arrays[name]), allow_pickle=False)
+            zf.writestr(info, buf.getvalue())
+    return path
+
+
+def read_npz(path: str | os.PathLike, fmt: str, version: int, required, optional=(), kind: str = "dataset", *,
+             error: type[Exception]) -> tuple[dict, dict]:
+    """Reads a file written by :func:`write_npz_atomic` with a JSON ``manifest``: checks the format
+    name and version and that the ``required`` arrays are there. Returns (arrays, manifest).
+
+    Raises FileNotFoundError for a missing file and ``error`` (a ValueError subclass of the
+    caller's) naming the file for anything else: empty, truncated, foreign, pickled, another
+    version. Never unpickles.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no {kind} file at {path}")
+    with open(path, "rb") as f:
+        head = f.read(6)
+    if not head.startswith(b"PK\x03\x04"):
+        what = ("it is empty" if not head else "it is a single .npy array" if head == b"\x93NUMPY"
+                else "it is not an .npz (zip) archive")
+        raise error(f"{path} is not a {kind} ({fmt}): {what}")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            names = set(z.files)
+            if "manifest" not in names:
+                raise error(f"{path} is not a {fmt} {kind} (no manifest)")
+            manifest = json.loads(bytes(z["manifest"]).decode())
+            if not isinstance(manifest, dict):
+                raise error(f"{path} is not a {fmt} {kind} (its manifest is not a JSON object)")
+            if manifest.get("format") != fmt:
+                raise error(f"{path} holds format {manifest.get('format')!r}, expected {fmt!r}")
+            if manifest.get("version") != version:
+                raise error(f"{path} is format version {manifest.get('version')!r}; "
+                            f"this dmptools reads version {version}")
+            missing = set(required) - names
+            if missing:
+                raise error(f"{path} lacks arrays {sorted(missing)}")
+            arrays = {name: z[name] for name in (*required, *optional) if name in names}
+    except error:
+        raise
+    except (zipfile.BadZipFile, OSError, ValueError, KeyError, EOFError, json.JSONDecodeError) as e:
+        raise error(f"{path} is not a readable {fmt} {kind}: {e}") from e
+    return arrays, manifest

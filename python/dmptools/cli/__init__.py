@@ -23,7 +23,8 @@ def _version(value: bool) -> None:
 
 @app.callback()
 def _root(
-    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version and exit."),
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                 help="Print the version and exit."),
 ) -> None:
     """dmptools: differentiable DMP integrators, datasets, training and evaluation."""
 
@@ -51,4 +52,7 @@ app.command("reproduce")(reproduce)
 
 
 def main() -> None:
+    from dmptools.fileio import clean_exit_on_signals
+
+    clean_exit_on_signals()  # a terminated command leaves no temporary files
     app()

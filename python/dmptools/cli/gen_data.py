@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import typer
 
+from dmptools.cli.progress import stage_progress
+
 app = typer.Typer(help="Generate datasets: synthetic digits (s-MNIST and variants), the a-MNIST import, "
                   "and robot ball throws.",
                   no_args_is_help=True)
@@ -21,6 +23,14 @@ def _outputs(out: Path, preview: Path | None) -> None:
         if preview.suffix.lower() != ".png":
             raise typer.BadParameter(f"--preview {preview}: previews are PNG images, give a .png path")
         writable_file(preview, typer.BadParameter)
+
+
+def _save(data, out: Path, progress) -> Path:
+    """Writes the dataset as the last stage of the progress display."""
+    progress("writing", 0, 1)
+    path = data.save(out)
+    progress("writing", 1, 1)
+    return path
 
 
 def _digits(text: str) -> tuple[int, ...]:
@@ -38,7 +48,8 @@ def digits(
     out: Path = typer.Option(..., "--out", help="Dataset file to write (.npz); written atomically."),
     variant: str = typer.Option("s-mnist", help="s-mnist, awgn-19.0, awgn-9.5, mb, rc-awgn, gray or vts (2.5.1.2)."),
     style: str = typer.Option("s-mnist", "--style", help="Shape and style family: s-mnist (the dissertation's) or "
-                              "natural (writer traits, alternative forms, MNIST's pen and normalisation, human timing)."),
+                              "natural (writer traits, alternative forms, MNIST's pen and normalisation, "
+                              "human timing)."),
     digit_list: str = typer.Option("0,1,2,3,4,5,6,7,8,9", "--digits", help="Comma-separated digits, e.g. 0,6,8,9."),
     n_per_digit: int = typer.Option(2000, "--n-per-digit", min=1, help="Samples per digit."),
     image_size: int = typer.Option(40, "--image-size", min=16, help="Digit image size in px."),
@@ -60,10 +71,9 @@ def digits(
     except ValueError as e:
         raise typer.BadParameter(str(e)) from e
     _outputs(out, preview)
-    total = len(settings.digits) * settings.n_per_digit
-    with typer.progressbar(length=total, label=f"generating {total} samples") as bar:
-        data = generate_digits(settings, progress=bar.update)
-    path = data.save(out)
+    with stage_progress() as progress:
+        data = generate_digits(settings, progress=progress)
+        path = _save(data, out, progress)
     typer.echo(_summary(data, path))
     if preview:
         typer.echo(f"preview: {write_preview(data, preview)}")
@@ -83,13 +93,12 @@ def amnist(
     from dmptools.digits.preview import write_preview
 
     _outputs(out, preview)
-    n_files = len(list((source / "trajectories").glob("image_*.json"))) if (source / "trajectories").is_dir() else 0
-    try:
-        with typer.progressbar(length=max(n_files, 1), label=f"importing {n_files} trajectories") as bar:
-            data = import_amnist(source, image_size=image_size, copies=copies, seed=seed, progress=bar.update)
-    except (FileNotFoundError, ValueError) as e:
-        raise typer.BadParameter(str(e)) from e
-    path = data.save(out)
+    with stage_progress() as progress:
+        try:
+            data = import_amnist(source, image_size=image_size, copies=copies, seed=seed, progress=progress)
+        except (FileNotFoundError, ValueError) as e:
+            raise typer.BadParameter(str(e)) from e
+        path = _save(data, out, progress)
     typer.echo(_summary(data, path))
     if preview:
         typer.echo(f"preview: {write_preview(data, preview)}")
@@ -107,10 +116,11 @@ def throwing(
     from dmptools.throwing.figures import write_dataset_figure
 
     _outputs(out, preview)
-    with typer.progressbar(length=1, label="solving releases, timing and fitting throws") as bar:
+    with stage_progress() as progress:
+        progress("throwing", 0, 1)  # releases, timing and fits of the whole grid in one go
         data = generate_dataset(per_metre=per_metre, seed=seed)
-        bar.update(1)
-    path = data.save(out)
+        progress("throwing", 1, 1)
+        path = _save(data, out, progress)
     typer.echo(f"wrote {path}: {len(data)} executable throws of {data.manifest['targets_asked']} targets "
                f"(rejected: {data.manifest['rejected']}); DMP fit error max {data.dmp_error.max():.2e} rad, "
                f"median {float(np.median(data.dmp_error)):.2e} rad")
@@ -121,5 +131,6 @@ def throwing(
 def _summary(data, path: Path) -> str:
     counts = {name: int((data.split == code).sum()) for name, code in (("train", 0), ("val", 1), ("test", 2))}
     return (f"wrote {path}: {len(data)} samples, images {data.images.shape[1]}x{data.images.shape[2]}, "
-            f"splits {counts}; fit error max (median) px: DMP {data.dmp_error.max():.2f} ({np.median(data.dmp_error):.2f}), "
+            f"splits {counts}; fit error max (median) px: "
+            f"DMP {data.dmp_error.max():.2f} ({np.median(data.dmp_error):.2f}), "
             f"AL-DMP {data.aldmp_error.max():.2f} ({np.median(data.aldmp_error):.2f})")

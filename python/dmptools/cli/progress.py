@@ -1,4 +1,4 @@
-"""A Rich progress display for training epochs (Typer brings Rich)."""
+"""Rich progress displays (Typer brings Rich): training epochs, job counts, reproduce plans, stages."""
 
 from __future__ import annotations
 
@@ -74,3 +74,38 @@ def plan_progress() -> Iterator:
             bar.update(task, running=", ".join(state["running"]) or "-")
 
         yield events
+
+
+@contextmanager
+def stage_progress() -> Iterator:
+    """Yields ``update(stage, done, total)`` for work in stages (drawing, fitting, writing): on a
+    terminal one bar per stage with counts and times; otherwise (logs, CI) a line when a stage
+    starts and one when it ends, with its duration."""
+    import time
+
+    from rich.console import Console
+
+    console = Console(stderr=True)
+    with ExitStack() as stack:
+        tasks: dict = {}
+        started: dict = {}
+
+        def update(stage: str, done: int, total: int) -> None:
+            if not console.is_terminal:
+                if stage not in started:
+                    started[stage] = time.perf_counter()
+                    console.print(f"{stage}{f' {total}' if total > 1 else ''} ...", highlight=False)
+                elif done >= total and stage not in tasks:
+                    tasks[stage] = True
+                    console.print(f"{stage}: done in {time.perf_counter() - started[stage]:.1f} s", highlight=False)
+                return
+            if "bar" not in tasks:
+                columns = (TextColumn("{task.description:<9}"), BarColumn(bar_width=30), MofNCompleteColumn(),
+                           TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
+                tasks["bar"] = stack.enter_context(Progress(*columns, console=console))
+            bar = tasks["bar"]
+            if stage not in tasks:
+                tasks[stage] = bar.add_task(stage, total=total)
+            bar.update(tasks[stage], completed=done, total=total)
+
+        yield update

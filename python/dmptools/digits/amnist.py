@@ -13,14 +13,16 @@ never to be used for training or tuning.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+import re
+import zipfile
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from dmptools.digits import render as R
-from dmptools.digits.generate import assemble, assign_splits
+from dmptools.digits.assemble import Progress, assemble
+from dmptools.splits import assign_splits
 from dmptools.primitives import ALDMP, DMP
 
 TRAIN_DIGITS = (3, 5)
@@ -51,10 +53,39 @@ def repair_times(t_ms: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(steps)]) / 1000.0
 
 
-def resample(points_xy: np.ndarray, t: np.ndarray, dt: float) -> np.ndarray:
+def read_images(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(index, labels, images (n, 28, 28)) of a-MNIST's images.npz; ValueError naming the file
+    for anything else (truncated, foreign, pickled, wrong shapes)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            index, labels, images = z["index"], z["labels"], z["images"]
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
+        raise ValueError(f"{path}: not a readable a-MNIST image file with index, labels and images ({e})") from None
+    n = len(images)
+    if images.shape != (n, SOURCE_SIZE, SOURCE_SIZE) or index.shape != (n,) or labels.shape != (n,):
+        raise ValueError(f"{path}: expected images ({n}, {SOURCE_SIZE}, {SOURCE_SIZE}) with index and labels ({n},), "
+                         f"got {images.shape}, {index.shape}, {labels.shape}")
+    if index.dtype.kind not in "iu" or labels.dtype.kind not in "iu":
+        raise ValueError(f"{path}: index and labels must be integers, got {index.dtype} and {labels.dtype}")
+    return index, labels, images
+
+
+def trajectory_files(folder: Path) -> list[Path]:
+    """The image_<number>.json files of ``folder`` in number order; ValueError if there are none
+    or one is named otherwise."""
+    files = sorted(folder.glob("image_*.json"))
+    for f in files:
+        if not re.fullmatch(r"image_\d+\.json", f.name):
+            raise ValueError(f"{f}: a-MNIST trajectory files are named image_<number>.json")
+    if not files:
+        raise ValueError(f"{folder} holds no image_<number>.json trajectory files")
+    return sorted(files, key=lambda p: int(p.stem.split("_")[1]))
+
+
+def resample(points_xy: np.ndarray, t: np.ndarray, dt: float, min_samples: int = 1) -> np.ndarray:
     """Linear interpolation of the pen at t_i = i dt, i = 0 .. ceil(t_end / dt): the last sample is
-    the last pen point (held there past t_end)."""
-    ti = np.arange(int(np.ceil(t[-1] / dt - 1e-9)) + 1) * dt
+    the last pen point (held there past t_end, for at least ``min_samples`` samples in all)."""
+    ti = np.arange(max(int(np.ceil(t[-1] / dt - 1e-9)) + 1, min_samples)) * dt
     return np.stack([np.interp(ti, t, points_xy[:, k]) for k in range(2)], -1)
 
 
@@ -68,11 +99,12 @@ def rescale_points(points_xy: np.ndarray, source: int, size: int) -> np.ndarray:
 
 def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, copies: int = 10,
                   split_fractions: tuple[float, ...] = (0.85, 0.15), seed: int = 0,
-                  progress: Callable[[int], None] | None = None, train_digits_only: bool = False):
+                  progress: Progress | None = None, train_digits_only: bool = False):
     """Reads a-MNIST from ``source`` and returns a DigitDataset (see the module docstring).
 
     ``train_digits_only``: only digits 3 and 5 (the dissertation's a-MNIST, Table 2.2); then
-    ``split_fractions`` may hold three shares, (train, validation, test) by source image."""
+    ``split_fractions`` may hold three shares, (train, validation, test) by source image.
+    ``progress(stage, done, total)`` follows the stages "reading" (files) and "fitting" (samples)."""
     source = Path(source)
     if not (source / "images.npz").is_file() or not (source / "trajectories").is_dir():
         raise FileNotFoundError(f"{source} does not look like the a-MNIST folder (images.npz and trajectories/)")
@@ -82,15 +114,15 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
     if len(split_fractions) not in n_shares or min(split_fractions) < 0 or abs(sum(split_fractions) - 1) > 1e-9:
         raise ValueError(f"split_fractions must be {' or '.join(map(str, n_shares))} non-negative shares summing to 1 "
                          f"(a test share of digits 3 and 5 needs train_digits_only), got {split_fractions}")
-    with np.load(source / "images.npz", allow_pickle=False) as z:
-        index, labels, images = z["index"], z["labels"], z["images"]
-    if images.shape[1:] != (SOURCE_SIZE, SOURCE_SIZE):
-        raise ValueError(f"a-MNIST images must be {SOURCE_SIZE}x{SOURCE_SIZE}, got {images.shape[1:]}")
+    index, labels, images = read_images(source / "images.npz")
     row_of = {int(k): r for r, k in enumerate(index)}
-    files = sorted((source / "trajectories").glob("image_*.json"), key=lambda p: int(p.stem.split("_")[1]))
+    files = trajectory_files(source / "trajectories")
     out_images, out_labels, out_traj, groups = [], [], [], []
     c = (image_size - 1) / 2
-    for f in files:
+    dmp, held = DMP(dt=dt, fit_method="trajectory"), 0
+    for i, f in enumerate(files):
+        if progress and i % 100 == 0:
+            progress("reading", i, len(files))
         mnist_index, label, pts = read_trajectory(f)
         if train_digits_only and label not in TRAIN_DIGITS:
             continue
@@ -100,9 +132,15 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
         if int(labels[r]) != label:
             raise ValueError(f"{f}: label {label} disagrees with images.npz ({labels[r]})")
         img = cv2.resize(images[r].astype(np.float32) / 255.0, (image_size, image_size), interpolation=cv2.INTER_LINEAR)
-        traj = resample(rescale_points(pts[:, :2], SOURCE_SIZE, image_size), repair_times(pts[:, 2]), dt)
+        t = repair_times(pts[:, 2])
+        traj = resample(rescale_points(pts[:, :2], SOURCE_SIZE, image_size), t, dt)
         if len(traj) < 3:
             continue  # shorter than two time steps: nothing to fit
+        if len(traj) < dmp.min_demo_samples:
+            # the fastest strokes (a few take 0.12 s) rest at their end up to the shortest duration
+            # whose Euler rollout is stable, which DMP.fit requires
+            held += 1
+            traj = resample(rescale_points(pts[:, :2], SOURCE_SIZE, image_size), t, dt, dmp.min_demo_samples)
         n = copies if label in TRAIN_DIGITS else 1
         for copy in range(n):
             if copy == 0:
@@ -114,8 +152,10 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
             out_traj.append(tr)
             out_labels.append(label)
             groups.append(mnist_index)
-        if progress:
-            progress(1)
+    if progress:
+        progress("reading", len(files), len(files))
+    if not out_images:
+        raise ValueError(f"{source}: none of the {len(files)} trajectory files has two time steps to fit")
     labels_arr, groups = np.asarray(out_labels, np.int64), np.asarray(groups)
     train = np.isin(labels_arr, TRAIN_DIGITS)
     split = np.full(len(labels_arr), 2, np.int8)
@@ -124,7 +164,7 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
     manifest = {"variant": "a-mnist", "seed": seed, "source": str(source),
                 "settings": {"image_size": image_size, "dt": dt, "copies": copies, "train_digits": list(TRAIN_DIGITS),
                              "split_fractions": list(split_fractions), "train_digits_only": train_digits_only},
+                "held_at_the_end": int(held),
                 "note": ("split 2 (test) holds a share of the images of digits 3 and 5" if train_digits_only else
                          "split 2 (test) is real handwriting held out from training and tuning")}
-    return assemble(np.stack(out_images), labels_arr, out_traj, split, manifest, DMP(dt=dt, fit_method="trajectory"),
-                    ALDMP())
+    return assemble(np.stack(out_images), labels_arr, out_traj, split, manifest, dmp, ALDMP(), progress=progress)

@@ -27,22 +27,19 @@ seed, the package version, the time step and both primitive specs.
 
 from __future__ import annotations
 
-import io
 import json
 import os
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from dmptools.fileio import atomic_file
+from dmptools.fileio import read_npz, write_npz_atomic
 from dmptools.primitives import ALDMP, DMP
 
 FORMAT = "dmptools-digits"
 VERSION = 1
 SPLITS = {"train": 0, "val": 1, "test": 2}
-_ZIP_TIME = (1980, 1, 1, 0, 0, 0)  # fixed, so the same data gives the same bytes
 
 
 class DatasetError(ValueError):
@@ -117,39 +114,53 @@ class DigitDataset:
         return np.flatnonzero(self.split == SPLITS[split])
 
     def validate(self) -> None:
-        """Checks shapes, dtypes and offsets; raises DatasetError naming the problem."""
+        """Checks the manifest, shapes, dtypes, offsets and values; raises DatasetError naming the problem."""
         _expect(isinstance(self.manifest, dict), "the manifest must be a JSON object")
+        dt = self.manifest.get("dt")
+        _expect(isinstance(dt, (int, float)) and not isinstance(dt, bool) and np.isfinite(dt) and dt > 0,
+                f"the manifest's dt must be a positive number, got {dt!r}")
+        dmp, aldmp = (_spec(self.manifest, key, cls) for key, cls in (("dmp_spec", DMP), ("aldmp_spec", ALDMP)))
         for name in self.ARRAYS:
             a = getattr(self, name)
             kind = "iu" if name in ("labels", "split", "traj_offsets", "path_offsets") else "f"
-            _expect(isinstance(a, np.ndarray) and a.dtype.kind in kind, f"{name} has dtype {getattr(a, 'dtype', type(a))}")
+            _expect(isinstance(a, np.ndarray) and a.dtype.kind in kind,
+                    f"{name} has dtype {getattr(a, 'dtype', type(a))}")
         B = len(self.labels)
-        _expect(self.images.ndim == 3 and len(self.images) == B, f"images has shape {self.images.shape}, expected ({B}, H, W)")
+        _expect(self.labels.shape == (B,), f"labels has shape {self.labels.shape}, expected ({B},)")
+        _expect(self.images.ndim == 3 and len(self.images) == B,
+                f"images has shape {self.images.shape}, expected ({B}, H, W)")
         for name in ("split", "dmp_error", "aldmp_error"):
             a = getattr(self, name)
             _expect(a.shape == (B,), f"{name} has shape {a.shape}, expected ({B},)")
-        n_dmp = DMP.from_dict(self.manifest["dmp_spec"]).n_params if "dmp_spec" in self.manifest else 55
-        n_al = ALDMP.from_dict(self.manifest["aldmp_spec"]).n_params if "aldmp_spec" in self.manifest else 56
-        _expect(self.dmp_params.shape == (B, n_dmp), f"dmp_params has shape {self.dmp_params.shape}, expected ({B}, {n_dmp})")
-        _expect(self.aldmp_params.shape == (B, n_al), f"aldmp_params has shape {self.aldmp_params.shape}, expected ({B}, {n_al})")
-        for name in ("traj_points", "path_points", "dmp_params", "aldmp_params"):
-            _expect(bool(np.all(np.isfinite(getattr(self, name)))), f"{name} holds NaN or inf")
-        for points, offsets, name in ((self.traj_points, self.traj_offsets, "traj"), (self.path_points, self.path_offsets, "path")):
+        for name, spec in (("dmp_params", dmp), ("aldmp_params", aldmp)):
+            a = getattr(self, name)
+            _expect(a.shape == (B, spec.n_params), f"{name} has shape {a.shape}, expected ({B}, {spec.n_params})")
+        for name in ("traj", "path"):
+            points, offsets = getattr(self, f"{name}_points"), getattr(self, f"{name}_offsets")
             _expect(offsets.shape == (B + 1,) and offsets[0] == 0 and np.all(np.diff(offsets) > 0)
                     and offsets[-1] == len(points), f"{name}_offsets do not index {name}_points")
-            _expect(points.ndim == 2 and points.shape[1] == 2, f"{name}_points has shape {points.shape}, expected (n, 2)")
-        for name in ("path_s",):
-            _expect(getattr(self, name).shape == (len(self.path_points),), f"{name} does not match path_points")
+            _expect(points.ndim == 2 and points.shape[1] == 2,
+                    f"{name}_points has shape {points.shape}, expected (n, 2)")
+        _expect(self.path_s.shape == (len(self.path_points),), "path_s does not match path_points")
         for name in ("path_dy", "path_ddy"):
             _expect(getattr(self, name).shape == self.path_points.shape, f"{name} does not match path_points")
+        for name in self.ARRAYS:
+            a = getattr(self, name)
+            _expect(a.dtype.kind != "f" or bool(np.all(np.isfinite(a))), f"{name} holds NaN or inf")
+        for name in ("dmp_error", "aldmp_error"):
+            _expect(bool(np.all(getattr(self, name) >= 0)), f"{name} holds negative errors")
+        tau = self.dmp_params[:, dmp.tau_index]
+        _expect(bool(np.all(tau > 0)), f"dmp_params holds tau <= 0 (sample {int(np.argmax(tau <= 0))})")
+        _check_grids(self.path_s, self.path_offsets)
         _expect(set(np.unique(self.split)) <= set(SPLITS.values()), "split holds codes other than 0, 1, 2")
         _expect(np.all((self.labels >= 0) & (self.labels <= 9)), "labels must be digits 0..9")
         _expect((self.digit_images is None) == (self.digit_offsets is None),
                 "digit_images and digit_offsets come together")
         if self.digit_images is not None:
             di, do = self.digit_images, self.digit_offsets
-            _expect(isinstance(di, np.ndarray) and di.ndim == 3 and len(di) == B and di.dtype.kind == "f",
-                    f"digit_images has shape {getattr(di, 'shape', None)}, expected ({B}, h, w) floats")
+            _expect(isinstance(di, np.ndarray) and di.ndim == 3 and len(di) == B and di.dtype.kind == "f"
+                    and bool(np.all(np.isfinite(di))),
+                    f"digit_images has shape {getattr(di, 'shape', None)}, expected ({B}, h, w) finite floats")
             _expect(di.shape[1] <= self.images.shape[1] and di.shape[2] <= self.images.shape[2],
                     "digit_images are larger than the images they were pasted into")
             _expect(isinstance(do, np.ndarray) and do.shape == (B, 2) and bool(np.all(np.isfinite(do))),
@@ -170,6 +181,28 @@ def _expect(ok: bool, message: str) -> None:
         raise DatasetError(message)
 
 
+def _spec(manifest: dict, key: str, cls):
+    """The primitive spec recorded under ``key``, or DatasetError saying why it is unusable."""
+    _expect(isinstance(manifest.get(key), dict), f"the manifest has no {key}")
+    try:
+        spec = cls.from_dict(manifest[key])
+    except (ValueError, TypeError) as e:
+        raise DatasetError(f"the manifest's {key} is invalid: {e}") from None
+    return spec
+
+
+def _check_grids(s: np.ndarray, offsets: np.ndarray) -> None:
+    """Each sample's normalized arc length starts at 0, increases strictly and ends at 1 (2.23)."""
+    starts, ends = offsets[:-1], offsets[1:] - 1
+    _expect(bool(np.all(s[starts] == 0)), "path_s does not start at 0 in every sample")
+    _expect(bool(np.all((s >= 0) & (s <= 1 + 1e-6))), "path_s leaves [0, 1]")
+    inner = np.ones(max(len(s) - 1, 0), bool)
+    inner[ends[:-1]] = False  # the step from one sample's last point to the next sample's first
+    _expect(bool(np.all(np.diff(s)[inner] > 0)), "path_s does not increase within a sample")
+    long = ends > starts
+    _expect(bool(np.all(np.abs(s[ends[long]] - 1) <= 1e-6)), "path_s does not end at 1 in every sample")
+
+
 def _padded(points: np.ndarray, offsets: np.ndarray, index=None):
     idx = np.arange(len(offsets) - 1) if index is None else np.asarray(index)
     lengths = (offsets[idx + 1] - offsets[idx]).astype(np.int64)
@@ -179,56 +212,6 @@ def _padded(points: np.ndarray, offsets: np.ndarray, index=None):
     return out, lengths
 
 
-def write_npz_atomic(path: str | os.PathLike, arrays: dict[str, np.ndarray]) -> Path:
-    """Deterministic .npz (fixed zip timestamps, fixed order, deflate) written to a temporary
-    file in the target folder, flushed, then renamed over ``path``: a killed run leaves either
-    the old file or the new one, never half a file."""
-    path = Path(path)
-    with atomic_file(path) as f, zipfile.ZipFile(f, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
-        for name in sorted(arrays):
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_TIME)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            buf = io.BytesIO()
-            np.lib.format.write_array(buf, np.asarray(arrays[name]), allow_pickle=False)
-            zf.writestr(info, buf.getvalue())
-    return path
-
-
-def read_npz(path: str | os.PathLike, fmt: str, version: int, required, optional=(), kind: str = "dataset",
-             error: type[Exception] = None) -> tuple[dict, dict]:
-    """Reads a file written by :func:`write_npz_atomic` with a JSON ``manifest``: checks the format
-    name and version and that the ``required`` arrays are there. Returns (arrays, manifest).
-
-    Raises FileNotFoundError for a missing file and ``error`` (DatasetError) naming the file for
-    anything else: empty, truncated, foreign, pickled, another version.
-    """
-    error = error or DatasetError
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no {kind} file at {path}")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            names = set(z.files)
-            if "manifest" not in names:
-                raise error(f"{path} is not a {fmt} {kind} (no manifest)")
-            manifest = json.loads(bytes(z["manifest"]).decode())
-            if not isinstance(manifest, dict):
-                raise error(f"{path} is not a {fmt} {kind} (its manifest is not a JSON object)")
-            if manifest.get("format") != fmt:
-                raise error(f"{path} holds format {manifest.get('format')!r}, expected {fmt!r}")
-            if manifest.get("version") != version:
-                raise error(f"{path} is format version {manifest.get('version')!r}; this dmptools reads version {version}")
-            missing = set(required) - names
-            if missing:
-                raise error(f"{path} lacks arrays {sorted(missing)}")
-            arrays = {name: z[name] for name in (*required, *optional) if name in names}
-    except error:
-        raise
-    except (zipfile.BadZipFile, OSError, ValueError, KeyError, EOFError, json.JSONDecodeError) as e:
-        raise error(f"{path} is not a readable {fmt} {kind}: {e}") from e
-    return arrays, manifest
-
-
 def load_dataset(path: str | os.PathLike) -> DigitDataset:
     """Loads and validates a dataset written by :meth:`DigitDataset.save`.
 
@@ -236,7 +219,10 @@ def load_dataset(path: str | os.PathLike) -> DigitDataset:
     dmptools digit dataset of this format version (empty, truncated, foreign, pickled, other
     version, inconsistent shapes).
     """
-    arrays, manifest = read_npz(path, FORMAT, VERSION, DigitDataset.ARRAYS, DigitDataset.OPTIONAL)
+    arrays, manifest = read_npz(path, FORMAT, VERSION, DigitDataset.ARRAYS, DigitDataset.OPTIONAL, error=DatasetError)
     data = DigitDataset(**arrays, manifest=manifest)
-    data.validate()
+    try:
+        data.validate()
+    except DatasetError as e:
+        raise DatasetError(f"{path}: {e}") from None
     return data

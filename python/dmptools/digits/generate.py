@@ -3,20 +3,19 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
-import dmptools
-import dmptools.arrays
 from dmptools.digits import natural as N
 from dmptools.digits import render as R
+from dmptools.digits.assemble import Progress, assemble
 from dmptools.digits.backgrounds import background_bank, composite
-from dmptools.digits.dataset import FORMAT, SPLITS, VERSION, DigitDataset, _offsets
+from dmptools.digits.dataset import SPLITS, DigitDataset
 from dmptools.digits.strokes import digit_path
 from dmptools.primitives import ALDMP, DMP
+from dmptools.splits import assign_splits
 
 # The dissertation's named datasets, as settings on top of DigitSettings' defaults.
 STYLES = ("s-mnist", "natural")  # shape and style families (natural.py for the second)
@@ -79,7 +78,8 @@ class DigitSettings:
         if self.only_split not in (None, *SPLITS):
             raise ValueError(f"only_split must be one of {sorted(SPLITS)} or None, got {self.only_split!r}")
         if len(self.split_fractions) != 3 or abs(sum(self.split_fractions) - 1) > 1e-9 or min(self.split_fractions) < 0:
-            raise ValueError(f"split_fractions must be three non-negative numbers summing to 1, got {self.split_fractions}")
+            raise ValueError(f"split_fractions must be three non-negative numbers summing to 1, "
+                             f"got {self.split_fractions}")
 
 
 def _sample(settings: DigitSettings, label: int, index: int):
@@ -133,83 +133,24 @@ def _natural_sample(s: DigitSettings, label: int, shape_rng, pen_rng, ink: float
     return path, (paper + (ink - paper) * img).astype(np.float32)
 
 
-def assign_splits(labels: np.ndarray, fractions: Sequence[float], rng: np.random.Generator,
-                  groups: np.ndarray | None = None) -> np.ndarray:
-    """Stratified random split codes (0 train, 1 val, 2 test) per label; samples sharing a group
-    id (augmented copies of one source) always land in the same split."""
-    groups = np.arange(len(labels)) if groups is None else np.asarray(groups)
-    split = np.zeros(len(labels), np.int8)
-    for label in np.unique(labels):
-        g = np.unique(groups[labels == label])
-        g = g[rng.permutation(len(g))]
-        n_val, n_test = int(round(fractions[1] * len(g))), int(round(fractions[2] * len(g)))
-        n_train = len(g) - n_val - n_test  # rounding goes to training, never into an empty split
-        for code, members in ((1, g[n_train : n_train + n_val]), (2, g[n_train + n_val :])):
-            split[np.isin(groups, members) & (labels == label)] = code
-    return split
-
-
-def uniform_path(trajectory: np.ndarray, n: int) -> np.ndarray:
-    """n points equally spaced in arc length along the trajectory's polyline (pauses removed)."""
-    step = np.linalg.norm(np.diff(trajectory, axis=0), axis=1)
-    arc = np.concatenate([[0.0], np.cumsum(step)])
-    keep = np.concatenate([[True], step > 1e-12])
-    target = np.linspace(0.0, arc[-1], n)
-    return np.stack([np.interp(target, arc[keep], trajectory[keep, k]) for k in range(trajectory.shape[1])], -1)
-
-
-def assemble(images: np.ndarray, labels: np.ndarray, trajectories: Sequence[np.ndarray], split: np.ndarray,
-             manifest: dict, dmp: DMP, aldmp: ALDMP, path_points: int = 200, digit_images: np.ndarray | None = None,
-             digit_offsets: np.ndarray | None = None) -> DigitDataset:
-    """Fits DMPs to the trajectories and normalized AL-DMPs to their paths (batched, C++) and
-    packs everything with the manifest into a DigitDataset.
-
-    The arc-length sampled path (2.32) of each sample is its trajectory resampled at
-    ``path_points`` points equally spaced in arc length: fine enough for the explicit Euler
-    steps of the AL-DMP (a short real trajectory may have only a dozen time samples), and
-    nearly the same grid for every sample."""
-    params = dmp.fit(list(trajectories))
-    padded, lengths = dmptools.arrays.pad(list(trajectories))
-    roll = dmp.rollout(params, padded.shape[1])
-    mask = np.arange(padded.shape[1])[None, :] < lengths[:, None]
-    dmp_error = np.where(mask, np.linalg.norm(roll - padded, axis=2), 0).max(axis=1)
-    fit = aldmp.fit(np.stack([uniform_path(t, path_points) for t in trajectories]))
-    path = aldmp.rollout(fit.params, fit.grid, fit.lengths)
-    pmask = np.arange(fit.grid.shape[1])[None, :] < fit.lengths[:, None]
-    aldmp_error = np.where(pmask, np.linalg.norm(path - fit.points, axis=2), 0).max(axis=1)
-    flat = lambda a: a[pmask].astype(np.float32)  # noqa: E731  (ragged rows, concatenated; float32 halves the file)
-    manifest = {**manifest, "format": FORMAT, "version": VERSION, "dmptools": dmptools.__version__, "dt": dmp.dt,
-                "dmp_spec": dmp.to_dict(), "aldmp_spec": aldmp.to_dict(), "splits": SPLITS,
-                "path_points": path_points}
-    data = DigitDataset(
-        images=np.ascontiguousarray(images, dtype=np.float32), labels=np.asarray(labels, np.int64),
-        split=np.asarray(split, np.int8), traj_points=np.concatenate(list(trajectories)).astype(np.float32),
-        traj_offsets=_offsets(lengths), path_points=flat(fit.points), path_s=flat(fit.grid), path_dy=flat(fit.dy),
-        path_ddy=flat(fit.ddy), path_offsets=_offsets(fit.lengths), dmp_params=params, dmp_error=dmp_error,
-        aldmp_params=fit.params, aldmp_error=aldmp_error, manifest=manifest, digit_images=digit_images,
-        digit_offsets=digit_offsets)
-    data.validate()
-    return data
-
-
-def generate_digits(settings: DigitSettings, progress: Callable[[int], None] | None = None) -> DigitDataset:
+def generate_digits(settings: DigitSettings, progress: Progress | None = None) -> DigitDataset:
     """Generates, fits and assembles a synthetic digit dataset. Same settings, same arrays.
 
-    ``progress(n)`` is called after every n samples generated (for a progress bar).
+    ``progress(stage, done, total)`` follows the stages "drawing" and "fitting" (for a progress bar).
     """
     s = settings
     labels = np.repeat(np.asarray(s.digits, np.int64), s.n_per_digit)
     images = np.empty((len(labels), s.image_size, s.image_size), np.float32)
     trajectories = []
     for j, label in enumerate(labels):
+        if progress and j % 100 == 0:
+            progress("drawing", j, len(labels))
         # generators per sample: a sample does not depend on how many came before it
         img, traj = _sample(s, int(label), j)
         images[j] = img
         trajectories.append(traj)
-        if progress and (j + 1) % 100 == 0:
-            progress(100)
-    if progress and len(labels) % 100:
-        progress(len(labels) % 100)
+    if progress:
+        progress("drawing", len(labels), len(labels))
     split = assign_splits(labels, s.split_fractions, np.random.default_rng([s.seed, 1 << 30]))
     if s.only_split is not None:
         keep = np.flatnonzero(split == SPLITS[s.only_split])
@@ -220,8 +161,9 @@ def generate_digits(settings: DigitSettings, progress: Callable[[int], None] | N
         digit_images = images
         images, trajectories, offsets = _onto_backgrounds(images, trajectories, split, s)
     dmp = DMP(dt=s.dt, fit_method="trajectory")  # weights that minimise (2.36) for the stored data
-    return assemble(images, labels, trajectories, split, {"variant": s.variant, "settings": _jsonable(s), "seed": s.seed},
-                    dmp, ALDMP(), digit_images=digit_images, digit_offsets=offsets)
+    manifest = {"variant": s.variant, "settings": _jsonable(s), "seed": s.seed}
+    return assemble(images, labels, trajectories, split, manifest, dmp, ALDMP(), digit_images=digit_images,
+                    digit_offsets=offsets, progress=progress)
 
 
 def _onto_backgrounds(images, trajectories, split, s: DigitSettings):
@@ -230,7 +172,8 @@ def _onto_backgrounds(images, trajectories, split, s: DigitSettings):
     out = np.empty((len(images), s.background, s.background), np.float32)
     all_offsets = np.zeros((len(images), 2))
     trajectories = list(trajectories)
-    for name, members in (("train", np.flatnonzero(split != SPLITS["test"])), ("test", np.flatnonzero(split == SPLITS["test"]))):
+    for name, members in (("train", np.flatnonzero(split != SPLITS["test"])),
+                          ("test", np.flatnonzero(split == SPLITS["test"]))):
         if len(members) == 0:
             continue
         bank = background_bank(name, s.background, seed=s.seed)

@@ -63,7 +63,7 @@ def choose_form(digit: int, rng: np.random.Generator) -> str:
 
 def natural_pieces(digit: int, form: str, rng: np.random.Generator) -> list[tuple]:
     """The pieces (strokes.py's "line" / "arc") of one randomly varied ``form`` of ``digit``."""
-    u = lambda lo, hi: float(rng.uniform(lo, hi))  # noqa: E731
+    u = lambda lo, hi: float(rng.uniform(lo, hi))
     if digit == 0:  # from the top, counter-clockwise
         sweep = {"closed": u(350, 365), "overlapping": u(375, 420), "open": u(300, 335)}[form]
         return [("arc", u(0.26, 0.42), u(0.45, 0.52), u(-110, -60), -sweep)]

@@ -2,8 +2,8 @@
 
 Every digit is one continuous pen stroke, in the order people write it (checked against the
 a-MNIST annotations: 4 starts at the top, 8 at the top right), except 9, whose loop turns
-clockwise so that it joins the stem without a cusp (see digit_pieces). A stroke is a list of pieces, each starting where the
-previous one ended, so the path is continuous by construction:
+clockwise so that it joins the stem without a cusp (see digit_pieces). A stroke is a list of
+pieces, each starting where the previous one ended, so the path is continuous by construction:
 
 * ``("line", (dx, dy))``: a straight line by the offset (dx, dy);
 * ``("arc", rx, ry, theta0, sweep)``: an elliptic arc with radii (rx, ry) that starts at the pen,
@@ -26,7 +26,7 @@ def _u(rng: np.random.Generator, lo: float, hi: float) -> float:
 
 def digit_pieces(digit: int, rng: np.random.Generator) -> list[tuple]:
     """The pieces of one randomly varied stroke of ``digit`` (units: about the digit's height)."""
-    u = lambda lo, hi: _u(rng, lo, hi)  # noqa: E731
+    u = lambda lo, hi: _u(rng, lo, hi)
     if digit == 0:  # from the top, counter-clockwise, closed
         return [("arc", u(0.28, 0.4), u(0.45, 0.52), -90.0, -360.0)]
     if digit == 1:  # optional flag, then the stem

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from dmptools import _core
-from dmptools.digits.generate import uniform_path
+from dmptools.digits.assemble import uniform_path
 
 NORMS = {"none": 0, "lengths": 1, "path": 2}
 
@@ -72,7 +72,7 @@ def dtw_distances(paths_a: Sequence, paths_b: Sequence, normalize: str = "length
     if len(dims) > 1:
         raise ValueError(f"all paths must have the same number of coordinates, got {sorted(dims)}")
     d = dims.pop() if dims else 2
-    flat = lambda ps: (np.concatenate(ps) if ps else np.zeros((0, d)),  # noqa: E731
+    flat = lambda ps: (np.concatenate(ps) if ps else np.zeros((0, d)),
                        np.concatenate([[0], np.cumsum([len(p) for p in ps])]).astype(np.int64))
     (ap, ao), (bp, bo) = flat(a), flat(b)
     return _core.dtw_distances(np.ascontiguousarray(ap), ao, np.ascontiguousarray(bp), bo, _band(band),

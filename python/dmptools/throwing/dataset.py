@@ -30,8 +30,9 @@ import numpy as np
 
 import dmptools
 import dmptools.arrays
-from dmptools.digits.dataset import DatasetError, read_npz, write_npz_atomic
-from dmptools.digits.generate import assign_splits
+from dmptools.digits.dataset import DatasetError
+from dmptools.fileio import read_npz, write_npz_atomic
+from dmptools.splits import assign_splits
 from dmptools.primitives import DMP
 from dmptools.throwing.arm import Arm
 from dmptools.throwing.throws import GRID, generate_throws, target_grid
@@ -117,7 +118,8 @@ class ThrowingDataset:
 
 def load_dataset(path: str | os.PathLike) -> ThrowingDataset:
     """Loads and validates a throwing dataset; FileNotFoundError or DatasetError otherwise."""
-    arrays, manifest = read_npz(path, FORMAT, VERSION, ThrowingDataset.ARRAYS, kind="throwing dataset")
+    arrays, manifest = read_npz(path, FORMAT, VERSION, ThrowingDataset.ARRAYS, kind="throwing dataset",
+                                error=DatasetError)
     data = ThrowingDataset(**arrays, manifest=manifest)
     data.validate()
     return data
