@@ -56,7 +56,7 @@ def main() -> None:
 
     a, b = paths(np.random.default_rng(0), args.pairs)
     cells = sum(len(x) * len(y) for x, y in zip(a, b))
-    dtai = lambda x, y: dtw_ndim.distance_fast(x, y, inner_dist="euclidean")  # noqa: E731
+    dtai = lambda x, y: dtw_ndim.distance_fast(x, y, inner_dist="euclidean")
     rows = []
     ref = None
     for threads in (1, 2):
@@ -77,7 +77,8 @@ def main() -> None:
           f"results agree to 1e-12 relative\n")
     print("| threads | dmptools s | dtaidistance s | dmptools ns / cell | speed-up |\n|---|---|---|---|---|")
     for threads, t_ours, t_ref in rows:
-        print(f"| {threads} | {t_ours:.3f} | {t_ref:.3f} | {1e9 * t_ours * threads / cells:.2f} | {t_ref / t_ours:.2f}x |")
+        print(f"| {threads} | {t_ours:.3f} | {t_ref:.3f} | {1e9 * t_ours * threads / cells:.2f} "
+              f"| {t_ref / t_ours:.2f}x |")
     t1, t2 = rows[0][1], rows[1][1]
     print(f"\ndmptools 2 threads vs 1: {t1 / t2:.2f}x; dtaidistance 2 processes vs 1: {rows[0][2] / rows[1][2]:.2f}x, "
           f"2 threads vs 1: {rows[0][2] / t_threads:.2f}x (it holds the GIL)")

@@ -54,7 +54,8 @@ def main() -> None:
     images = np.stack([im for im, _ in samples])
     trajectories = [tr for _, tr in samples]
     split = assign_splits(labels, s.split_fractions, np.random.default_rng([s.seed, 1 << 30]))
-    data = assemble(images, labels, trajectories, split, {"variant": s.variant}, DMP(fit_method="trajectory"), G.ALDMP())
+    data = assemble(images, labels, trajectories, split, {"variant": s.variant}, DMP(fit_method="trajectory"),
+                    G.ALDMP())
     t2 = time.perf_counter()
     out = args.out or Path(tempfile.mkdtemp()) / "s-mnist.npz"
     data.save(out)

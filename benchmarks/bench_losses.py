@@ -86,12 +86,13 @@ def fwd_bwd(params: torch.Tensor, loss_fn):
 
 def dmp_cases(batch, dtype):
     spec, params, targets = dmp_inputs(batch, dtype)
-    run = lambda loss_fn: fwd_bwd(params, loss_fn)  # noqa: E731
+    run = lambda loss_fn: fwd_bwd(params, loss_fn)
     lengths = torch.full((batch,), T)
     return {
         "C++ op": run(lambda p: ops.dmp_trajectory_loss(p, targets, spec, backend="cpp")),
         "torch op": run(lambda p: ops.dmp_trajectory_loss(p, targets, spec, backend="torch")),
-        "autograd loop": run(lambda p: ops._masked_half_mse(ti.dmp_rollout_autograd(spec, p, T), targets, lengths).mean()),
+        "autograd loop": run(lambda p: ops._masked_half_mse(ti.dmp_rollout_autograd(spec, p, T), targets,
+                                                            lengths).mean()),
     }
 
 
@@ -99,13 +100,15 @@ def aldmp_cases(batch, dtype):
     spec, params, targets, grid = aldmp_inputs(batch, dtype)
     grids = grid.expand(batch, T).contiguous()
     lengths = torch.full((batch,), T)
-    run = lambda loss_fn: fwd_bwd(params, loss_fn)  # noqa: E731
+    run = lambda loss_fn: fwd_bwd(params, loss_fn)
     return {
         "C++ op, shared grid (GEMM)": run(lambda p: ops.aldmp_path_loss(p, targets, grid, spec, backend="cpp")),
         "C++ op, per-sample grids": run(lambda p: ops.aldmp_path_loss(p, targets, grids, spec, lengths, backend="cpp")),
         "torch op, shared grid": run(lambda p: ops.aldmp_path_loss(p, targets, grid, spec, backend="torch")),
-        "torch op, per-sample grids": run(lambda p: ops.aldmp_path_loss(p, targets, grids, spec, lengths, backend="torch")),
-        "autograd loop": run(lambda p: ops._masked_half_mse(ti.aldmp_rollout_autograd(spec, p, grids), targets, lengths).mean()),
+        "torch op, per-sample grids": run(lambda p: ops.aldmp_path_loss(p, targets, grids, spec, lengths,
+                                                                        backend="torch")),
+        "autograd loop": run(lambda p: ops._masked_half_mse(ti.aldmp_rollout_autograd(spec, p, grids), targets,
+                                                            lengths).mean()),
     }
 
 
@@ -141,7 +144,8 @@ def kernel_report(min_time: float) -> None:
         loss = timed(functools.partial(_core.dmp_trajectory_loss, spec.core, p, t, lengths, spec.dt, True, 1), min_time)
         roll = timed(functools.partial(_core.dmp_rollout, spec.core, p, T, spec.dt, False, 1), min_time)
         per = 1e9 / (128 * T)
-        print(f"{str(dtype)[6:]}: trajectory loss + gradient {loss * per:.0f} ns, rollout {roll * per:.0f} ns per sample-step")
+        print(f"{str(dtype)[6:]}: trajectory loss + gradient {loss * per:.0f} ns, "
+              f"rollout {roll * per:.0f} ns per sample-step")
 
 
 def main() -> None:
@@ -156,16 +160,20 @@ def main() -> None:
     all_threads = os.cpu_count() or 1
     thread_counts = sorted({1, all_threads})
     print(f"T = {T}, N = 25, d = 2; torch {torch.__version__}; {all_threads} CPU threads available")
-    dmp = report("DMP trajectory loss (2.36), forward + backward", dmp_cases, args.batches, thread_counts, args.min_time)
-    al = report("Normalized AL-DMP path loss (2.60), forward + backward", aldmp_cases, args.batches, thread_counts, args.min_time)
+    dmp = report("DMP trajectory loss (2.36), forward + backward", dmp_cases, args.batches, thread_counts,
+                 args.min_time)
+    al = report("Normalized AL-DMP path loss (2.60), forward + backward", aldmp_cases, args.batches, thread_counts,
+                args.min_time)
     if 128 in args.batches:
         print("\nTargets at batch 128, one thread:")
         for dtype, target in ((torch.float64, 30), (torch.float32, 60)):
             r = dmp[(dtype, 1, 128, "C++ op")]
-            print(f"  DMP trajectory loss {str(dtype)[6:]}: {r:.1f}x (target >= {target}x) {'OK' if r >= target else 'MISSED'}")
+            print(f"  DMP trajectory loss {str(dtype)[6:]}: {r:.1f}x (target >= {target}x) "
+                  f"{'OK' if r >= target else 'MISSED'}")
         for dtype in (torch.float64, torch.float32):
             r = al[(dtype, 1, 128, "C++ op, shared grid (GEMM)")]
-            print(f"  AL-DMP path loss, shared grid {str(dtype)[6:]}: {r:.1f}x (target >= 100x) {'OK' if r >= 100 else 'MISSED'}")
+            print(f"  AL-DMP path loss, shared grid {str(dtype)[6:]}: {r:.1f}x (target >= 100x) "
+                  f"{'OK' if r >= 100 else 'MISSED'}")
     kernel_report(args.min_time)
 
 

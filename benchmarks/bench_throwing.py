@@ -6,8 +6,8 @@ and simulated throws per second in MuJoCo.
 dmptools solves the release problem (3.24) for all targets at once (grid of starts, batched
 Levenberg-Marquardt). The baseline is what a careful user writes with SciPy: for each target,
 L-BFGS-B (objective in plain NumPy, numerical gradients) from the same best four of the same grid
-of starts, keeping the best; timed on a sample of targets and scaled to the grid. Both costs are compared where they agree (the baseline's minimum is printed
-beside ours).
+of starts, keeping the best; timed on a sample of targets and scaled to the grid. Both costs are
+compared where they agree (the baseline's minimum is printed beside ours).
 """
 
 from __future__ import annotations

@@ -64,7 +64,7 @@ def test_known_cases():
     assert dtw_distance(a, a + [3.0, -4.0], "path") <= 5.0 + 1e-12
     # the same curve sampled twice as densely is (nearly) the same curve
     t = np.linspace(0, 1, 101)
-    curve = lambda u: np.stack([np.cos(3 * u), np.sin(2 * u)], -1) * 10  # noqa: E731
+    curve = lambda u: np.stack([np.cos(3 * u), np.sin(2 * u)], -1) * 10
     coarse = curve(t)
     spacing = np.linalg.norm(np.diff(coarse, axis=0), axis=1).max()
     assert dtw_distance(coarse, curve(np.linspace(0, 1, 201)), "path") < 0.5 * spacing

@@ -14,7 +14,7 @@ def test_readme_example_runs():
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
     assert blocks, "README has no python example"
     scope: dict = {}
-    exec(compile(blocks[0], str(README), "exec"), scope)  # noqa: S102 - our own README
+    exec(compile(blocks[0], str(README), "exec"), scope)  # our own README
     assert scope["params"].shape == (1, 55)
     assert np.abs(scope["path"][0] - scope["demo"]).max() < 0.01
     assert scope["pred"].grad.shape == (1, 55)

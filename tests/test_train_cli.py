@@ -62,7 +62,7 @@ def test_torchrun_two_processes_end_with_the_same_weights(tiny, tmp_path):
     cmd = [torchrun, "--standalone", "--nproc_per_node=2", "-m", "dmptools", "train", "--data", str(tiny),
            "--model", "cimednet", "--epochs", "3", "--pretrain-epochs", "1", "--batch-size", "16", "--out", str(out)]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, "\n".join(l for l in r.stderr.splitlines() if not l.startswith("W"))[:4000]
+    assert r.returncode == 0, "\n".join(line for line in r.stderr.splitlines() if not line.startswith("W"))[:4000]
     summary = json.loads((out / "summary.json").read_text())
     digests = summary["last_weights_digest_by_rank"]
     assert summary["world_size"] == 2 and len(digests) == 2 and digests[0] == digests[1]

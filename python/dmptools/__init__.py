@@ -6,8 +6,13 @@ parameter sensitivities; :mod:`dmptools.ops` wraps it as PyTorch autograd functi
 :mod:`dmptools.primitives` for the notation table).
 """
 
-__version__ = "0.1.0"
+from importlib.metadata import PackageNotFoundError, version
 
-from dmptools.primitives import ALDMP, DMP, ALDMPFit  # noqa: E402
+from dmptools.primitives import ALDMP, DMP, ALDMPFit
+
+try:
+    __version__ = version("dmptools")  # one source: pyproject.toml
+except PackageNotFoundError:  # a source tree that is not installed
+    __version__ = "0+unknown"
 
 __all__ = ["DMP", "ALDMP", "ALDMPFit", "__version__"]

@@ -30,7 +30,8 @@ def train(
                                   "trained on the training images."),
     freeze_conv: bool = typer.Option(False, "--freeze-conv", help="Keep the classifier's convolutions fixed."),
     max_fit_error: float = typer.Option(1.0, "--max-fit-error",
-                                        help="AL-DMP head: leave out samples whose stored fit error exceeds this (px)."),
+                                        help="AL-DMP head: leave out samples whose stored fit error exceeds "
+                                        "this (px)."),
     parameter_space: str = typer.Option("standardised", "--parameter-space",
                                         help="Parameter loss on standardised (default) or raw values."),
     seed: int = typer.Option(0, "--seed", min=0, help="Random seed: the same seed gives the same run."),

@@ -33,8 +33,8 @@ def amnist_train_digit_images(source: str | os.PathLike, image_size: int = 40) -
     return x, labels[keep].astype(np.int64)
 
 
-def classifier_transfer(style: str, amnist: str | os.PathLike, seed: int = 0, n_per_digit: int = PROTOCOL["n_per_digit"],
-                        image_size: int = 40) -> dict:
+def classifier_transfer(style: str, amnist: str | os.PathLike, seed: int = 0,
+                        n_per_digit: int = PROTOCOL["n_per_digit"], image_size: int = 40) -> dict:
     """Trains the classifier on the train split of generated ``style`` digits and returns its
     accuracy on the real a-MNIST 3s and 5s and on generated s-MNIST test digits."""
     train = generate_digits(DigitSettings(style=style, n_per_digit=n_per_digit, image_size=image_size, seed=seed))

@@ -182,7 +182,7 @@ def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads:
                 s = running.pop(f)
                 try:
                     result, seconds = f.result()
-                except Exception as e:  # noqa: BLE001 - reported with the step's name, others go on
+                except Exception as e:  # reported with the step's name, others go on
                     failed[s.name] = f"{type(e).__name__}: {e}"
                     emit("failed", s, error=failed[s.name])
                     continue

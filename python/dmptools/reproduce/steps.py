@@ -81,7 +81,8 @@ def throwing_data(cfg: dict, out: Path) -> dict:
 
     data = generate_dataset(per_metre=cfg["per_metre"], seed=cfg.get("seed", 0))
     data.save(out / "data.npz")
-    return {"throws": len(data), "targets": data.manifest["targets_asked"], "max_fit_error_rad": float(data.dmp_error.max())}
+    return {"throws": len(data), "targets": data.manifest["targets_asked"],
+            "max_fit_error_rad": float(data.dmp_error.max())}
 
 
 def throwing_latent(cfg: dict, out: Path) -> dict:

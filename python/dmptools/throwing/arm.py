@@ -66,16 +66,16 @@ class Arm:
     def fk(self, q) -> np.ndarray:
         """Ball position p (..., 2) for joint angles q (..., 3)."""
         phi = np.cumsum(_angles(q), axis=-1)
-        l = np.asarray(self.links)
-        return np.stack([-(l * np.sin(phi)).sum(-1), self.shoulder_height + (l * np.cos(phi)).sum(-1)], -1)
+        links = np.asarray(self.links)
+        return np.stack([-(links * np.sin(phi)).sum(-1), self.shoulder_height + (links * np.cos(phi)).sum(-1)], -1)
 
     def jacobian(self, q) -> np.ndarray:
         """dp/dq (..., 2, 3): column j sums the links from joint j outwards."""
         q = _angles(q)
         phi = np.cumsum(q, axis=-1)
-        l = np.asarray(self.links)
-        dx = -l * np.cos(phi)  # d p_x / d phi_k
-        dy = -l * np.sin(phi)  # d p_y / d phi_k
+        links = np.asarray(self.links)
+        dx = -links * np.cos(phi)  # d p_x / d phi_k
+        dy = -links * np.sin(phi)  # d p_y / d phi_k
         # joint j moves every link k >= j: reverse cumulative sums
         jx = np.flip(np.cumsum(np.flip(dx, -1), -1), -1)
         jy = np.flip(np.cumsum(np.flip(dy, -1), -1), -1)

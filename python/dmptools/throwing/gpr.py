@@ -26,7 +26,7 @@ def grids(n_train: int = 10, n_test: int = 7) -> tuple[np.ndarray, np.ndarray]:
     (d0, d1), (h0, h1) = TRAIN_BOX
     d, h = np.linspace(d0, d1, n_train), np.linspace(h0, h1, n_train)
     train = np.column_stack([g.ravel() for g in np.meshgrid(d, h)])
-    mid = lambda a: (a[:-1] + a[1:]) / 2  # noqa: E731
+    mid = lambda a: (a[:-1] + a[1:]) / 2
     skip = (n_train - 1 - n_test) // 2
     dm, hm = mid(d)[skip : skip + n_test], mid(h)[skip : skip + n_test]
     test = np.column_stack([g.ravel() for g in np.meshgrid(dm, hm)])

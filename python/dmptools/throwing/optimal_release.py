@@ -57,7 +57,8 @@ def _evaluate(arm: Arm, q: np.ndarray, alpha: np.ndarray, target: np.ndarray):
 
 def _seeds(arm: Arm, per_joint: int, angles: int) -> np.ndarray:
     """A grid of starts (S, 4): postures inside the joint limits times arrival angles."""
-    axes = [np.linspace(lo + 0.05 * (hi - lo), hi - 0.05 * (hi - lo), per_joint) for lo, hi in zip(arm.q_min, arm.q_max)]
+    axes = [np.linspace(lo + 0.05 * (hi - lo), hi - 0.05 * (hi - lo), per_joint)
+            for lo, hi in zip(arm.q_min, arm.q_max)]
     axes.append(np.linspace(ALPHA_RANGE[0] + 0.1, ALPHA_RANGE[1] - 0.05, angles))
     return np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 4)
 
@@ -106,8 +107,8 @@ def _refine(arm: Arm, x: np.ndarray, targets: np.ndarray, lo, hi, iters: int) ->
     h = 1e-6
     for _ in range(iters):
         with np.errstate(invalid="ignore"):
-            J = np.stack([(_residuals(arm, x + h * eye[k], targets) - _residuals(arm, x - h * eye[k], targets)) / (2 * h)
-                          for k in range(4)], axis=2)  # (B, 3, 4)
+            J = np.stack([(_residuals(arm, x + h * eye[k], targets) - _residuals(arm, x - h * eye[k], targets))
+                          / (2 * h) for k in range(4)], axis=2)  # (B, 3, 4)
         ok = np.isfinite(J).all(axis=(1, 2)) & np.isfinite(cost)
         J = np.where(ok[:, None, None], J, 0.0)
         rr = np.where(ok[:, None], r, 0.0)

@@ -7,8 +7,9 @@ exactly. Two holders (``holder=``):
 
 * ``"decelerate"`` (default): the ball is held in the holder while the hand speeds up and let go
   at the first step at which the hand's speed falls after reaching half its top speed, as 3.4
-  describes the release ("once the hand motion starts slowing down"); from then on it is a free body under gravity, touching only the
-  floor (the holder, like an opened gripper, no longer collides with it).
+  describes the release ("once the hand motion starts slowing down"); from then on it is a free
+  body under gravity, touching only the floor (the holder, like an opened gripper, no longer
+  collides with it).
 * ``"contact"``: the ball only rests in the holder (a plate with a low rim) and leaves when the
   contact forces let it. With the holder that the 135 deg level condition of 3.26 implies (its
   plate 135 deg from the last link), the wrist's rotation keeps pressing the ball onto the plate
@@ -46,7 +47,7 @@ def model_xml(arm: Arm, timestep: float = 0.001) -> str:
     tilt = math.atan2(nx, nz)  # radians: the compiler reads angles in radians
     q0 = [0.0, 0.0, arm.holder_up]  # a posture with the holder level, for the ball's initial place
     ball = arm.fk(q0)
-    rng = lambda i: f"{arm.q_min[i]} {arm.q_max[i]}"  # noqa: E731
+    rng = lambda i: f"{arm.q_min[i]} {arm.q_max[i]}"
     return f"""<mujoco model="dmptools-throwing-arm">
   <compiler angle="radian"/>
   <option timestep="{timestep}" gravity="0 0 -9.81" integrator="RK4" density="0" viscosity="0"/>
@@ -69,9 +70,12 @@ def model_xml(arm: Arm, timestep: float = 0.001) -> str:
                 contype="0" conaffinity="0"/>
           <body name="holder" pos="0 0 {l3}" euler="0 {tilt} 0">
             <geom name="plate" type="box" pos="0 0 {-r - 0.004}" size="{1.3 * r} {1.3 * r} 0.004" rgba="0.2 0.4 0.8 1"/>
-            <geom name="rim_mx" type="box" pos="{-1.3 * r} 0 {-r / 2}" size="0.003 {1.3 * r} {r / 2}" rgba="0.2 0.4 0.8 1"/>
-            <geom name="rim_py" type="box" pos="0 {1.3 * r} {-r / 2}" size="{1.3 * r} 0.003 {r / 2}" rgba="0.2 0.4 0.8 1"/>
-            <geom name="rim_my" type="box" pos="0 {-1.3 * r} {-r / 2}" size="{1.3 * r} 0.003 {r / 2}" rgba="0.2 0.4 0.8 1"/>
+            <geom name="rim_mx" type="box" pos="{-1.3 * r} 0 {-r / 2}" size="0.003 {1.3 * r} {r / 2}"
+                  rgba="0.2 0.4 0.8 1"/>
+            <geom name="rim_py" type="box" pos="0 {1.3 * r} {-r / 2}" size="{1.3 * r} 0.003 {r / 2}"
+                  rgba="0.2 0.4 0.8 1"/>
+            <geom name="rim_my" type="box" pos="0 {-1.3 * r} {-r / 2}" size="{1.3 * r} 0.003 {r / 2}"
+                  rgba="0.2 0.4 0.8 1"/>
           </body>
         </body>
       </body>

@@ -74,7 +74,8 @@ class TrainingData:
         if len(self.train_index) == 0 or len(self.val_index) == 0:
             raise ValueError(f"the dataset has {len(self.train_index)} training and {len(self.val_index)} validation "
                              f"samples usable by the {head} head; both splits need at least one")
-        self.excluded_labels = {int(k): int(v) for k, v in zip(*np.unique(data.labels[self.excluded], return_counts=True))}
+        self.excluded_labels = {int(k): int(v)
+                                for k, v in zip(*np.unique(data.labels[self.excluded], return_counts=True))}
         self.image_size = int(data.images.shape[1])
         if data.images.shape[1] != data.images.shape[2]:
             raise ValueError(f"images must be square, got {data.images.shape[1]} x {data.images.shape[2]}")

@@ -46,4 +46,5 @@ def sample_errors_px(params: torch.Tensor, batch: Split, spec) -> torch.Tensor:
         y = ops.aldmp_rollout(params, batch.grid, spec, lengths=batch.lengths)
     mask = torch.arange(y.shape[1], device=y.device)[None, :] < batch.lengths.to(y.device)[:, None]
     dist = torch.linalg.vector_norm(y - batch.points, dim=2)
-    return torch.where(mask, dist, torch.zeros((), device=y.device, dtype=dist.dtype)).sum(1) / batch.lengths.to(y.device)
+    return (torch.where(mask, dist, torch.zeros((), device=y.device, dtype=dist.dtype)).sum(1)
+            / batch.lengths.to(y.device))
