@@ -1,11 +1,12 @@
 """Makes the figures under docs/images from a demo reproduction and the a-MNIST folder:
 
     dmptools reproduce --out results/demo
-    python scripts/docs_figures.py results/demo ../shared/data/amnist
+    python scripts/docs_figures.py results/demo ../shared/data/amnist [results/reduced]
 
 demo-overlay.png (two s-MNIST test digits per class from the demo's Table 2.2 overlay),
-amnist-transfer-smnist.png (two held-out a-MNIST digits per class from its a-MNIST overlay) and
-natural-vs-amnist.png (real a-MNIST 3s and 5s above generated natural ones).
+amnist-transfer-smnist.png (two held-out a-MNIST digits per class from its a-MNIST overlay),
+natural-vs-amnist.png (real a-MNIST 3s and 5s above generated natural ones) and, given a reduced
+run, amnist-transfer-natural.png (the natural-trained network on the held-out a-MNIST digits).
 """
 
 from __future__ import annotations
@@ -27,13 +28,13 @@ TILE = 160  # the overlay tiles of dmptools eval
 def two_per_class(overlay: Path) -> np.ndarray:
     """The first two tiles of every row of an eval overlay, one row per sample, at 5/8 size."""
     im = cv2.imread(str(overlay))
-    rows = [np.concatenate([im[r * TILE:(r + 1) * TILE, c * TILE:(c + 1) * TILE] for r in range(im.shape[0] // TILE)], 1)
-            for c in range(2)]
+    rows = [np.concatenate([im[r * TILE:(r + 1) * TILE, c * TILE:(c + 1) * TILE]
+                            for r in range(im.shape[0] // TILE)], 1) for c in range(2)]
     fig = np.concatenate(rows, 0)
     return cv2.resize(fig, (fig.shape[1] * 5 // 8, fig.shape[0] * 5 // 8), interpolation=cv2.INTER_AREA)
 
 
-def main(demo: Path, amnist: Path) -> None:
+def main(demo: Path, amnist: Path, reduced: Path | None = None) -> None:
     steps = demo / "steps"
     png = [cv2.IMWRITE_PNG_COMPRESSION, 9]
     cv2.imwrite(str(OUT / "demo-overlay.png"), two_per_class(steps / "eval-cimednet-trajectory" / "overlay.png"), png)
@@ -44,7 +45,10 @@ def main(demo: Path, amnist: Path) -> None:
     g = generate_digits(DigitSettings(style="natural", digits=(3, 5), n_per_digit=12, seed=0))
     gen = {d: g.images[g.labels == d][:12] for d in (3, 5)}
     cv2.imwrite(str(OUT / "natural-vs-amnist.png"), comparison_grid(real, gen, 2), png)
+    if reduced is not None:
+        overlay = reduced / "steps" / "eval-amnist-natural" / "overlay.png"
+        cv2.imwrite(str(OUT / "amnist-transfer-natural.png"), two_per_class(overlay), png)
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]), Path(sys.argv[2]))
+    main(*(Path(a) for a in sys.argv[1:4]))

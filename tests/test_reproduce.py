@@ -51,7 +51,8 @@ def test_the_test_scale_runs_end_to_end_and_its_tables_parse(finished):
     assert len(found) == 13  # the summary, two for Table 2.1, three for Table 2.5, one for each of the other six
     summary = found[0]
     assert [r[0].split("](")[0].lstrip("[") for r in summary[2:4]] == [
-        "Table 2.1: robustness of the architectures to noise", "Table 2.2: parameter loss vs trajectory loss on s-MNIST"]
+        "Table 2.1: robustness of the architectures to noise",
+        "Table 2.2: parameter loss vs trajectory loss on s-MNIST"]
     t22 = next(t for t in found if t[0][:3] == ["data", "network", "loss"])
     dmptools_col = [r[3] for r in t22[2:4]]
     assert all(float(c.split(" ± ")[0]) > 0 for c in dmptools_col)
@@ -157,3 +158,16 @@ def test_a_failed_step_stops_its_dependents_and_the_rest_finish(tmp_path):
     json_path.write_text(json.dumps({**marker, "key": "stale"}))
     res = run_plan([good], tmp_path, jobs=1)
     assert res["good"] == {"samples": 3} and not (tmp_path / "steps" / "good" / "leftover").exists()
+
+
+@pytest.mark.parametrize("scale", ["test", "demo", "reduced", "full"])
+def test_a_physical_loss_trains_at_least_half_of_every_run(scale):
+    """Pretraining with the parameter loss (2.5.2) never takes over a run whose table is about the
+    trajectory or path loss (the reduced Tables 2.4 / 2.5 once trained 39 of 40 epochs on it)."""
+    from dmptools.reproduce.experiments import EXPERIMENTS, SCALES
+
+    trains = [s for e in EXPERIMENTS.values() if scale in e.scales
+              for s in e.steps(SCALES[scale], {"amnist": "amnist"}) if s.kind == "train"]
+    physical = [s.config for s in trains if s.config["loss"] in ("trajectory", "path")]
+    assert physical and all(0 < c["pretrain_epochs"] <= c["epochs"] // 2 for c in physical)
+    assert all(s.config["pretrain_epochs"] == 0 for s in trains if s.config["loss"] == "parameter")

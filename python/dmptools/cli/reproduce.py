@@ -12,7 +12,7 @@ import typer
 def reproduce(
     out: Path = typer.Option(..., "--out", help="Folder for report.md, its figures and every step's files; "
                                                 "re-running with it reuses the finished steps."),
-    scale: str = typer.Option("demo", "--scale", help="demo (minutes on 2 CPU cores), reduced (about two hours) "
+    scale: str = typer.Option("demo", "--scale", help="demo (minutes on 2 CPU cores), reduced (about 3.5 hours) "
                                                       "or full (the dissertation's counts: a GPU or a cluster)."),
     only: list[str] = typer.Option([], "--only", help="Run only this experiment (repeatable): table-2.2, "
                                                       "amnist-transfer, table-3.1, table-3.2, fig-3.10, fig-3.14."),
@@ -20,7 +20,8 @@ def reproduce(
     threads: int = typer.Option(1, "--threads", min=1, help="Torch threads per job (one beats two per job here)."),
     force: bool = typer.Option(False, "--force", help="Redo every step, finished or not."),
     amnist: Path = typer.Option(None, "--amnist", help="The a-MNIST folder (default ../shared/data/amnist when "
-                                                       "present); without it the real-handwriting experiment is skipped."),
+                                                       "present); without it the real-handwriting experiment is "
+                                                       "skipped."),
 ) -> None:
     """Run the dissertation's experiments and write OUT/report.md beside the published numbers."""
     from dmptools.cli.progress import plan_progress

@@ -29,13 +29,13 @@ SCALES: dict[str, dict] = {
     "demo": {"per_digit": 500, "epochs": 100, "pretrain": 50, "patience": 60, "nets": ("cimednet",), "legible": True,
              **_CH3},
     "reduced": {"per_digit": 1000, "epochs": 100, "pretrain": 50, "patience": 60, "nets": ("imednet", "cimednet"),
-                "legible": True, "amnist_column": True, "noise_per_digit": 300, "per_digit_0689": 1000, "bg_per_digit": 500,
-                "bg_per_digit_0689": 1000, "bg_epochs": 40, "cimednet_sizes": (60, 80), "eval_sizes": SIZES,
-                "transfer_per_digit": 2000, **_CH3},
+                "legible": True, "amnist_column": True, "noise_per_digit": 300, "per_digit_0689": 1000,
+                "bg_per_digit": 500, "bg_per_digit_0689": 1000, "bg_epochs": 40, "cimednet_sizes": (60, 80),
+                "eval_sizes": SIZES, "transfer_per_digit": 2000, **_CH3},
     "full": {"per_digit": 2000, "epochs": 1000, "pretrain": 100, "patience": 60, "nets": ("imednet", "cimednet"),
-             "legible": True, "amnist_column": True, "noise_per_digit": 300, "per_digit_0689": 5000, "bg_per_digit": 2000,
-             "bg_per_digit_0689": 5000, "bg_epochs": 1000, "cimednet_sizes": (60, 80, 120), "eval_sizes": SIZES,
-             "transfer_per_digit": 2000, **_CH3},
+             "legible": True, "amnist_column": True, "noise_per_digit": 300, "per_digit_0689": 5000,
+             "bg_per_digit": 2000, "bg_per_digit_0689": 5000, "bg_epochs": 1000, "cimednet_sizes": (60, 80, 120),
+             "eval_sizes": SIZES, "transfer_per_digit": 2000, **_CH3},
 }
 PUBLIC_SCALES = ("demo", "reduced", "full")  # "test" is for the test suite only
 
@@ -96,9 +96,10 @@ COST = {"imednet": 1.4, "cimednet-fc": 0.75, "cimednet": 1.0, "cimednet-plus": 0
 def _train(name: str, data: str, sc: dict, model: str, loss: str, head: str = "dmp", samples: int | None = None,
            image: int = 40, epochs: str = "epochs", **options) -> Step:
     """A training run of ``model`` on the dataset of step ``data``; physical losses are pretrained
-    with the parameter loss for the scale's ``pretrain`` epochs (2.5.2)."""
+    with the parameter loss for the scale's ``pretrain`` epochs (2.5.2), at most half of the run:
+    the rest trains on the loss the table is about."""
     n_epochs = sc[epochs]
-    pretrain = min(sc["pretrain"], n_epochs - 1) if loss in ("trajectory", "path") else 0
+    pretrain = min(sc["pretrain"], n_epochs // 2) if loss in ("trajectory", "path") else 0
     cfg = TrainConfig(data=f"@{data}/data.npz", model=model, head=head, loss=loss, epochs=n_epochs,
                       pretrain_epochs=pretrain, patience=sc["patience"], threads=1, **options).to_dict()
     n = samples if samples is not None else 7 * sc["per_digit"]
@@ -143,8 +144,8 @@ def table_2_2_steps(sc: dict, ctx: dict) -> list[Step]:
                           _evaluate(f"eval-{net}-{loss}{_suffix(data)}", run, f"@{data}/data.npz", sc,
                                     legible=sc["legible"] and data == "smnist")]
             steps.append(Step(f"compare-{net}{_suffix(data)}", "compare", {
-                "runs": runs, "data": f"@{data}/data.npz", "names": ["parameter loss (2.35)", "trajectory loss (2.36)"]},
-                cost=0.5))
+                "runs": runs, "data": f"@{data}/data.npz",
+                "names": ["parameter loss (2.35)", "trajectory loss (2.36)"]}, cost=0.5))
     return steps
 
 
@@ -158,8 +159,9 @@ def table_2_2_report(res: dict, sc: dict, ctx: dict) -> Section:
             for i, loss in enumerate(("parameter", "trajectory")):
                 e = res[f"eval-{net}-{loss}{_suffix(data)}"]
                 o = e["errors"]["overall"]
-                lines.append(f"| {DATASETS_2_2[data]} | {NET_TITLES[net]} | {loss} loss ({'2.35' if i == 0 else '2.36'}) "
-                             f"| {_pm(o['mean'], o['std'])} | {_pm(*pub[i])} | {_share(e.get('legibility'))} |")
+                lines.append(f"| {DATASETS_2_2[data]} | {NET_TITLES[net]} | {loss} loss "
+                             f"({'2.35' if i == 0 else '2.36'}) | {_pm(o['mean'], o['std'])} | {_pm(*pub[i])} "
+                             f"| {_share(e.get('legibility'))} |")
             c = res[f"compare-{net}{_suffix(data)}"]
             t = c["test"]
             lines.append(f"| {DATASETS_2_2[data]} | {NET_TITLES[net]} | t-test | t({t['df']}) = {t['t']:.2f}, "
@@ -167,8 +169,8 @@ def table_2_2_report(res: dict, sc: dict, ctx: dict) -> Section:
             a, b = (v["mean"] for v in c["errors"].values())
             held &= bool(b < a and t["p"] < 1e-3)
     fig = f"steps/eval-{sc['nets'][-1]}-trajectory/overlay.png"
-    md = "\n".join([*lines, "", f"s-MNIST test trajectories blue, {NET_TITLES[sc['nets'][-1]]} with the trajectory loss "
-                    "red:", "", f"![overlay]({fig})"])
+    md = "\n".join([*lines, "", f"s-MNIST test trajectories blue, {NET_TITLES[sc['nets'][-1]]} with the trajectory "
+                    "loss red:", "", f"![overlay]({fig})"])
     return Section(md, held, "the trajectory loss (2.36) beats the parameter loss (2.35), p < 0.001")
 
 
@@ -325,7 +327,7 @@ def table_2_3_steps(sc: dict, ctx: dict) -> list[Step]:
                 steps += [_train(name, data, sc, net, loss, head=head, samples=int(0.7 * 4 * n)),
                           _evaluate(f"eval-{name[6:]}", name, f"@{data}/data.npz", sc, legible=False)]
         steps.append(Step(f"compare23-{net}", "compare", {
-            "runs": [f"@{_name_2_3(net, h, l, False)}/run" for h, l, _ in LOSSES_2_3], "data": "@s0689/data.npz",
+            "runs": [f"@{_name_2_3(net, h, loss, False)}/run" for h, loss, _ in LOSSES_2_3], "data": "@s0689/data.npz",
             "names": [t for _, _, t in LOSSES_2_3]}, cost=1.0))
     return steps
 
@@ -397,7 +399,8 @@ def _block_steps(key: str, sc: dict) -> list[Step]:
     for model in ("cimednet-plus", "vimednet"):
         data = _bg_data(digits, variant, 80, sc)
         run = f"train-{key}-{model}"
-        steps += [data, _train(run, data.name, sc, model, loss, head=head, samples=n_train, image=80, epochs="bg_epochs"),
+        steps += [data, _train(run, data.name, sc, model, loss, head=head, samples=n_train, image=80,
+                               epochs="bg_epochs"),
                   _evaluate(f"eval-{key}-{model}", run, f"@{data.name}/data.npz", sc, legible=False,
                             sizes=sc["eval_sizes"])]
     for size in sc["cimednet_sizes"]:
@@ -411,7 +414,8 @@ def _block_steps(key: str, sc: dict) -> list[Step]:
 
 def _block_report(key: str, res: dict, sc: dict) -> tuple[list[str], bool]:
     title, _, _, _, _, pub = BLOCKS[key]
-    lines = [f"**{title}**", "", "| size | CIMEDNet+ | VIMEDNet | CIMEDNet | dissertation: CIMEDNet+ | VIMEDNet | CIMEDNet |",
+    lines = [f"**{title}**", "",
+             "| size | CIMEDNet+ | VIMEDNet | CIMEDNet | dissertation: CIMEDNet+ | VIMEDNet | CIMEDNet |",
              "|---|---|---|---|---|---|---|"]
     held = True
     for size in sc["eval_sizes"]:
@@ -478,7 +482,8 @@ def table_3_1_report(res: dict, sc: dict, ctx: dict) -> Section:
     lines = [f"{res['throwing']['throws']} executable throws of {res['throwing']['targets']} targets; "
              f"{t['ae-tanh']['n_test']} test throws.", "",
              "| latent space (3 dimensions) | joint error, rad (dmptools) | dissertation |", "|---|---|---|"]
-    lines += [f"| {NAMES[k]} | {_pm(v['mean_rad'], v['std_rad'], 4)} | {_pm(*v['published'], 4)} |" for k, v in t.items()]
+    lines += [f"| {NAMES[k]} | {_pm(v['mean_rad'], v['std_rad'], 4)} | {_pm(*v['published'], 4)} |"
+              for k, v in t.items()]
     lines += ["", "![latent space](steps/throwing-latent/latent.png)"]
     m = {k: v["mean_rad"] for k, v in t.items()}
     return Section("\n".join(lines), m["ae-tanh"] < m["ae-linear"] < m["pca"], "AE < linear AE < PCA")
@@ -505,8 +510,9 @@ def table_3_2_report(res: dict, sc: dict, ctx: dict) -> Section:
 
 def fig_3_10_steps(sc: dict, ctx: dict) -> list[Step]:
     runs, rollouts = sc["rl"]
-    return [*_throwing(sc), Step("throwing-rl", "throwing-rl", {"data": "@throwing/data.npz", "latent": "@throwing-latent",
-                                                                "runs": runs, "max_rollouts": rollouts}, cost=0.25 * runs)]
+    return [*_throwing(sc), Step("throwing-rl", "throwing-rl", {"data": "@throwing/data.npz",
+                                                                "latent": "@throwing-latent", "runs": runs,
+                                                                "max_rollouts": rollouts}, cost=0.25 * runs)]
 
 
 def fig_3_10_report(res: dict, sc: dict, ctx: dict) -> Section:
@@ -563,8 +569,8 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
                table_3_1_report),
     Experiment("table-3.2", "Table 3.2: GPR throwing errors in the three spaces", ALL, table_3_2_steps,
                table_3_2_report),
-    Experiment("fig-3.10", "Fig. 3.10: rollouts to the first hit in reinforcement learning", ("reduced", "full", "test"),
-               fig_3_10_steps, fig_3_10_report),
+    Experiment("fig-3.10", "Fig. 3.10: rollouts to the first hit in reinforcement learning",
+               ("reduced", "full", "test"), fig_3_10_steps, fig_3_10_report),
     Experiment("fig-3.14", "Fig. 3.14: incremental dataset augmentation for GPR", ("reduced", "full", "test"),
                fig_3_14_steps, fig_3_14_report),
 ]}
