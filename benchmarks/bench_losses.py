@@ -4,8 +4,11 @@ Compares, in one run and on the same inputs:
   * the C++ op (dmptools.ops, backend="cpp"),
   * the pure-torch op (backend="torch": the same sensitivity algorithm in torch),
   * autograd through the explicit Euler loop in torch (the Neural Dynamic Policies way),
+  * for the DMP, the leanest autograd loop (torch_impl.dmp_rollout_autograd_lean: the forcing
+    term of every step in a few batched ops from the closed-form phase, the loop only over the
+    linear attractor), the baseline the DMP speed-ups are measured against,
 for batch 1, 32, 128, 512, T = 300 steps, N = 25, d = 2, float32 and float64, on one thread and
-on all threads. Prints the best of repeated runs and the speed-ups over the autograd loop, plus the bytes each
+on all threads. Prints the best of repeated runs and the speed-ups over the baseline, plus the bytes each
 implementation keeps between forward and backward per sample.
 
     python benchmarks/bench_losses.py [--batches 1 32 128 512] [--min-time 0.3]
@@ -93,6 +96,8 @@ def dmp_cases(batch, dtype):
         "torch op": run(lambda p: ops.dmp_trajectory_loss(p, targets, spec, backend="torch")),
         "autograd loop": run(lambda p: ops._masked_half_mse(ti.dmp_rollout_autograd(spec, p, T), targets,
                                                             lengths).mean()),
+        "lean autograd loop": run(lambda p: ops._masked_half_mse(ti.dmp_rollout_autograd_lean(spec, p, T),
+                                                                 targets, lengths).mean()),
     }
 
 
@@ -112,9 +117,9 @@ def aldmp_cases(batch, dtype):
     }
 
 
-def report(title, make_cases, batches, thread_counts, min_time):
+def report(title, make_cases, batches, thread_counts, min_time, baseline="autograd loop"):
     print(f"\n### {title}\n")
-    print("| dtype | threads | batch | implementation | fwd+bwd ms | speed-up vs autograd loop | bytes kept / sample |")
+    print(f"| dtype | threads | batch | implementation | fwd+bwd ms | speed-up vs {baseline} | bytes kept / sample |")
     print("|---|---|---|---|---|---|---|")
     results = {}
     for dtype in (torch.float64, torch.float32):
@@ -123,7 +128,7 @@ def report(title, make_cases, batches, thread_counts, min_time):
             for batch in batches:
                 cases = make_cases(batch, dtype)
                 times = {name: timed(go, min_time) for name, (go, _) in cases.items()}
-                base = times["autograd loop"]
+                base = times[baseline]
                 for name, (_, fwd) in cases.items():
                     kept = saved_bytes_per_sample(fwd, batch)
                     results[(dtype, threads, batch, name)] = base / times[name]
@@ -161,7 +166,7 @@ def main() -> None:
     thread_counts = sorted({1, all_threads})
     print(f"T = {T}, N = 25, d = 2; torch {torch.__version__}; {all_threads} CPU threads available")
     dmp = report("DMP trajectory loss (2.36), forward + backward", dmp_cases, args.batches, thread_counts,
-                 args.min_time)
+                 args.min_time, baseline="lean autograd loop")
     al = report("Normalized AL-DMP path loss (2.60), forward + backward", aldmp_cases, args.batches, thread_counts,
                 args.min_time)
     if 128 in args.batches:

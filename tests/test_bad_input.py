@@ -162,3 +162,14 @@ def test_gen_data_amnist_says_what_is_wrong_with_the_source(tmp_path, case):
     r = CliRunner().invoke(app, ["gen-data", "amnist", "--source", str(make(tmp_path)), "--out", str(out)])
     assert r.exit_code == 2 and _squeeze(message) in _squeeze(r.output) and "Traceback" not in r.output, r.output
     assert out.read_bytes() == b"keep"
+
+
+@pytest.mark.parametrize("scale", [1e300, 1e-300])
+def test_an_aldmp_fit_of_a_path_beyond_double_range_says_so(scale):
+    from dmptools import ALDMP
+
+    t = np.linspace(0, 1, 50)
+    path = np.stack([np.cos(3 * t), np.sin(2 * t)], 1) * scale
+    with pytest.raises(ValueError, match=r"paths\[0\] spans .* a fit squares distances.*rescale it"):
+        ALDMP().fit(path[None])
+    ALDMP().fit(path[None] / scale * 1e100)  # large but representable: fitted

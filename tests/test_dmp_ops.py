@@ -222,3 +222,17 @@ def test_an_error_in_one_thread_reaches_the_caller():
     paths[33] = 1.0  # one point repeated: no path to fit
     with pytest.raises(ValueError, match="33"):
         ALDMP().fit(paths, threads=4)
+
+
+def test_the_lean_benchmark_baseline_computes_the_same_loss_and_gradient(scale_forcing):
+    """The benchmarks' strongest baseline is only fair if it computes what the op computes."""
+    spec = DMP(scale_forcing=scale_forcing)
+    p = random_dmp_params(spec, 6, 301, 5)
+    targets = 10 * torch.randn(6, 301, 2, generator=torch.Generator().manual_seed(5), dtype=torch.float64)
+    lengths = torch.full((6,), 301)
+    q = p.clone().requires_grad_()
+    loss = ops._masked_half_mse(ti.dmp_rollout_autograd_lean(spec, q, 301), targets, lengths).mean()
+    loss.backward()
+    ref_loss, ref_grad = _loss_and_grad(spec, p, targets, lengths, "cpp")
+    torch.testing.assert_close(loss.detach(), ref_loss, rtol=1e-10, atol=0)
+    torch.testing.assert_close(q.grad, ref_grad, rtol=1e-7, atol=1e-7 * ref_grad.abs().max().item())

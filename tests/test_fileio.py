@@ -129,3 +129,19 @@ def test_after_kill_9_the_next_write_removes_the_dead_writers_temporary(tmp_path
     finally:
         alive.kill()
         alive.wait(timeout=30)
+
+
+def test_a_full_disk_is_one_line_and_keeps_the_old_file(tmp_path, monkeypatch):
+    import errno
+
+    import dmptools.fileio
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    target = tmp_path / "d.npz"
+    target.write_bytes(b"old")
+    monkeypatch.setattr(dmptools.fileio.os, "fsync", full)
+    r = CliRunner().invoke(app, ["gen-data", "digits", "--n-per-digit", "1", "--out", str(target)])
+    assert r.exit_code == 1 and "No space left on device" in _text(r.output) and "Traceback" not in r.output
+    assert target.read_bytes() == b"old" and [p.name for p in tmp_path.iterdir()] == ["d.npz"]

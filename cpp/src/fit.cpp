@@ -128,6 +128,14 @@ void aldmp_fit_one(const Spec& spec, const S* path, std::ptrdiff_t n_in, double 
   const double az = spec.alpha_z, bz = spec.beta_z, ax = spec.alpha_x;
   const RowMatXd P0 = Eigen::Map<const Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
                           path, n_in, d).template cast<double>();
+  // Distances are squared below: a path must span a range where that neither overflows nor
+  // underflows (1e300 would read as one point, for squares of inf; 1e-300 for squares of 0).
+  const double extent = (P0.colwise().maxCoeff() - P0.colwise().minCoeff()).maxCoeff();
+  const double largest = P0.cwiseAbs().maxCoeff();
+  if (largest > 1e150 || (extent > 0 && extent < 1e-150))
+    fail("paths[", b, "] spans ", extent, " with coordinates up to ", largest,
+         ": a fit squares distances, so a path must span more than 1e-150 with coordinates below 1e150; "
+         "rescale it");
   double total = 0;
   for (std::ptrdiff_t i = 1; i < n_in; ++i) total += (P0.row(i) - P0.row(i - 1)).norm();
   // Drop repeated points: the arc-length parametrisation needs y_i != y_{i-1}. The tolerance is

@@ -14,9 +14,12 @@ Shapes: params (B, P); trajectories (B, T, d); grids (B, n).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import torch
 
-from dmptools.primitives import ALDMP, DMP
+if TYPE_CHECKING:  # only the specs' attributes are read: no compiled extension needed here
+    from dmptools.primitives import ALDMP, DMP
 
 
 def _basis_tensors(spec, like: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -70,6 +73,31 @@ def dmp_rollout(spec: DMP, params: torch.Tensor, n_steps: int) -> torch.Tensor:
 def dmp_rollout_autograd(spec: DMP, params: torch.Tensor, n_steps: int) -> torch.Tensor:
     """The same Euler rollout with every operation recorded by autograd (baseline)."""
     return _dmp_euler(spec, params, n_steps)
+
+
+def dmp_rollout_autograd_lean(spec: DMP, params: torch.Tensor, n_steps: int) -> torch.Tensor:
+    """The leanest autograd rollout we know how to write, the benchmarks' strongest baseline. The
+    phase has a closed form, x_i = (1 - alpha_x dt / tau)^i, so the forcing term of every step is a
+    few batched ops; the attractor is linear, so with h = dt / tau the Euler step is three fused
+    multiply-adds: y' = y + h z and z' = (1 - h alpha_z) z - h alpha_z beta_z y + h (alpha_z beta_z g + f_i).
+    The same discrete map as :func:`dmp_rollout` up to rounding (no exponent shift, which the
+    default basis does not need)."""
+    az, bz, ax, dt = spec.alpha_z, spec.beta_z, spec.alpha_x, spec.dt
+    c, h = _basis_tensors(spec, params)
+    w, tau, g, y0, a = _dmp_parts(spec, params)
+    steps = torch.arange(n_steps - 1, dtype=params.dtype, device=params.device)
+    x = (1 - ax * dt / tau) ** steps  # (B, T - 1)
+    psi = torch.exp(-h * (x[..., None] - c) ** 2)
+    f = a[:, None] * torch.einsum("bdn,btn->btd", w, x[..., None] * psi / psi.sum(-1, keepdim=True))
+    step = dt / tau  # (B, 1)
+    push = step[:, None] * (az * bz * g[:, None] + f)  # (B, T - 1, d)
+    keep_z, from_y = 1 - step * az, -step * az * bz
+    y, z = y0, torch.zeros_like(y0)
+    ys = [y]
+    for i in range(n_steps - 1):
+        y, z = torch.addcmul(y, step, z), torch.addcmul(torch.addcmul(push[:, i], keep_z, z), from_y, y)
+        ys.append(y)
+    return torch.stack(ys, dim=1)
 
 
 def _dmp_euler(spec: DMP, params: torch.Tensor, n_steps: int) -> torch.Tensor:

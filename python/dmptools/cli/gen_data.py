@@ -28,7 +28,11 @@ def _outputs(out: Path, preview: Path | None) -> None:
 def _save(data, out: Path, progress) -> Path:
     """Writes the dataset as the last stage of the progress display."""
     progress("writing", 0, 1)
-    path = data.save(out)
+    try:
+        path = data.save(out)
+    except OSError as e:  # a full disk, a folder removed meanwhile: one line, the old file kept
+        typer.echo(f"Error: cannot write {out}: {e.strerror or e}", err=True)
+        raise typer.Exit(1) from None
     progress("writing", 1, 1)
     return path
 
