@@ -57,7 +57,7 @@ DATASET_CASES = {
     "zero tau": (_set("dmp_params", _at((0, 50), 0.0)), r"tau <= 0 \(sample 0\)"),
     "labels of shape (B, 1)": (_set("labels", lambda a: a[:, None]), r"labels has shape \(20, 1\)"),
     "decreasing path_s": (_set("path_s", lambda a: np.concatenate([a[:1], a[1:50][::-1], a[50:]])),
-                          "path_s does not increase"),
+                          "path_s decreases within a sample"),
     "path_s not from 0": (_set("path_s", _at(0, 0.01)), "does not start at 0"),
     "path_s beyond 1": (_set("path_s", lambda a: a * 1.5), r"leaves \[0, 1\]"),
     "label 10": (_set("labels", _at(0, 10)), "digits 0..9"),
@@ -88,6 +88,8 @@ FILE_CASES = {
                      "not an .npz"),
     "text": (lambda good: b"images,labels\n1,2\n", "not an .npz"),
     "truncated": (lambda good: good[: len(good) // 3], "not a readable"),
+    "corrupted compressed data": (lambda good: good[:300] + bytes(b ^ 0x5A for b in good[300:2300]) + good[2300:],
+                                  "not a readable"),
 }
 
 
@@ -173,3 +175,8 @@ def test_an_aldmp_fit_of_a_path_beyond_double_range_says_so(scale):
     with pytest.raises(ValueError, match=r"paths\[0\] spans .* a fit squares distances.*rescale it"):
         ALDMP().fit(path[None])
     ALDMP().fit(path[None] / scale * 1e100)  # large but representable: fitted
+
+
+def test_too_few_trajectory_samples_are_refused_before_drawing():
+    with pytest.raises(ValueError, match="n_samples must be at least 14"):
+        DigitSettings(n_samples=13)

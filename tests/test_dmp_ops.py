@@ -222,6 +222,10 @@ def test_an_error_in_one_thread_reaches_the_caller():
     paths[33] = 1.0  # one point repeated: no path to fit
     with pytest.raises(ValueError, match="33"):
         ALDMP().fit(paths, threads=4)
+    paths[7] = 2.0  # with two bad samples the first one is reported, whichever thread met it
+    for _ in range(5):
+        with pytest.raises(ValueError, match=r"paths\[7\]"):
+            ALDMP().fit(paths, threads=4)
 
 
 def test_the_lean_benchmark_baseline_computes_the_same_loss_and_gradient(scale_forcing):

@@ -145,3 +145,18 @@ def test_a_full_disk_is_one_line_and_keeps_the_old_file(tmp_path, monkeypatch):
     r = CliRunner().invoke(app, ["gen-data", "digits", "--n-per-digit", "1", "--out", str(target)])
     assert r.exit_code == 1 and "No space left on device" in _text(r.output) and "Traceback" not in r.output
     assert target.read_bytes() == b"old" and [p.name for p in tmp_path.iterdir()] == ["d.npz"]
+
+
+def test_temporaries_of_other_hosts_and_fresh_old_ones_are_left_alone(tmp_path):
+    import time
+
+    target = tmp_path / "d.npz"
+    other_host = tmp_path / ".d.npz.1@elsewhere.abcdefgh.tmp"  # pid 1 may be dead there: not ours to judge
+    fresh_old, stale_old = tmp_path / ".d.npz.abcdefgh.tmp", tmp_path / ".d.npz.ijklmnop.tmp"
+    for p in (other_host, fresh_old, stale_old):
+        p.write_bytes(b"x")
+    hours_ago = time.time() - 7200
+    os.utime(stale_old, (hours_ago, hours_ago))
+    with atomic_file(target) as f:
+        f.write(b"new")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["d.npz", other_host.name, fresh_old.name])

@@ -167,7 +167,10 @@ def test_half_precision_is_computed_in_float32(dtype, backend):
     assert (y.double() - reference).abs().max() <= 2 * torch.finfo(dtype).eps * reference.abs().max()
     loss = ops.dmp_trajectory_loss(half, targets.to(dtype), SPEC, backend=backend)
     loss.backward()
-    assert loss.dtype == dtype and half.grad.dtype == dtype and torch.isfinite(half.grad.float()).all()
+    assert loss.dtype == torch.float32  # losses stay float32: a float16 one overflows above 65504
+    assert half.grad.dtype == dtype and torch.isfinite(half.grad.float()).all()
+    big = ops.dmp_trajectory_loss(half, (targets + 1e3).to(dtype), SPEC, backend=backend)
+    assert torch.isfinite(big) and big.item() > 65504
     q = half.detach().double().requires_grad_()
     ops.dmp_trajectory_loss(q, targets.to(dtype).double(), SPEC).backward()
     torch.testing.assert_close(half.grad.double(), q.grad, rtol=0.02, atol=0.02 * q.grad.abs().max().item())

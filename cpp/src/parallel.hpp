@@ -25,7 +25,9 @@ inline int effective_threads(int requested, std::ptrdiff_t n, double work_per_it
 }
 
 // Calls fn(i) for i in [0, n) on `threads` threads, each taking the next i in order (dynamic
-// scheduling); after an exception no new item starts, and the first one is rethrown.
+// scheduling). After an exception no new item starts; the exception of the smallest failing i is
+// rethrown, which is the first failing item whatever the timing: items are handed out in order,
+// so it was handed out (and ran) before any later one could fail.
 template <class F>
 void parallel_for(std::ptrdiff_t n, int threads, F&& fn) {
   if (threads <= 1 || n <= 1) {
@@ -35,11 +37,14 @@ void parallel_for(std::ptrdiff_t n, int threads, F&& fn) {
   threads = static_cast<int>(std::min<std::ptrdiff_t>(threads, n));
   std::atomic<std::ptrdiff_t> next{0};
   std::vector<std::exception_ptr> errors(threads);
+  std::vector<std::ptrdiff_t> failed_at(threads, n);
   auto work = [&](int t) {
+    std::ptrdiff_t i = 0;
     try {
-      for (std::ptrdiff_t i; (i = next.fetch_add(1, std::memory_order_relaxed)) < n;) fn(i);
+      while ((i = next.fetch_add(1, std::memory_order_relaxed)) < n) fn(i);
     } catch (...) {
       errors[t] = std::current_exception();
+      failed_at[t] = i;
       next.store(n, std::memory_order_relaxed);
     }
   };
@@ -47,8 +52,8 @@ void parallel_for(std::ptrdiff_t n, int threads, F&& fn) {
   for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
   work(0);  // the calling thread works too
   for (auto& th : pool) th.join();
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);
+  const auto first = std::min_element(failed_at.begin(), failed_at.end()) - failed_at.begin();
+  if (errors[first]) std::rethrow_exception(errors[first]);
 }
 
 // Samples grouped W at a time, longest first, so that lanes of a group have similar lengths.

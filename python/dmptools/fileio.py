@@ -9,8 +9,11 @@ import json
 import os
 import re
 import signal
+import socket
 import tempfile
+import time
 import zipfile
+import zlib
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -50,7 +53,8 @@ def atomic_file(path: str | os.PathLike) -> Iterator[BinaryIO]:
     removed first; :func:`clean_exit_on_signals` makes SIGTERM and SIGHUP clean up too."""
     path = writable_file(path, OSError)
     _remove_stale_temporaries(path)
-    fd, tmp = tempfile.mkstemp(prefix=f"{_temporary_prefix(path)}{os.getpid()}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f"{_temporary_prefix(path)}{os.getpid()}@{_host()}.", suffix=".tmp",
+                               dir=path.parent)
     try:
         os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; a written file gets what open() gives
         with os.fdopen(fd, "wb") as f:
@@ -63,7 +67,12 @@ def atomic_file(path: str | os.PathLike) -> Iterator[BinaryIO]:
         raise
 
 
-_TEMPORARY = re.compile(r"(?:(?P<pid>\d+)\.)?[A-Za-z0-9_]{8}\.tmp")  # older versions wrote no pid
+_TEMPORARY = re.compile(r"(?:(?P<pid>\d+)(?:@(?P<host>[A-Za-z0-9-]+))?\.)?[A-Za-z0-9_]{8}\.tmp")  # after the prefix
+_OLD_FORMAT_AGE = 3600.0  # s: a temporary without a writer's pid and host is stale after an hour
+
+
+def _host() -> str:
+    return re.sub(r"[^A-Za-z0-9-]", "-", socket.gethostname())[:40] or "host"
 
 
 def _temporary_prefix(path: Path) -> str:
@@ -71,19 +80,30 @@ def _temporary_prefix(path: Path) -> str:
 
 
 def _remove_stale_temporaries(path: Path) -> None:
-    """Removes ``.NAME.PID.XXXX.tmp`` files of this target whose writer process is gone."""
+    """Removes ``.NAME.PID@HOST.XXXXXXXX.tmp`` files of this target whose writer, a process of this
+    host, is gone (a writer on another host sharing the folder is never judged from here), and
+    temporaries of older versions (no pid) once they are an hour old."""
     prefix = _temporary_prefix(path)
     for tmp in path.parent.glob(f"{glob.escape(prefix)}*.tmp"):
         m = _TEMPORARY.fullmatch(tmp.name[len(prefix):])
-        if m is None or (m["pid"] and _alive(int(m["pid"]))):
-            continue  # another target's file, or a writer still at work
+        if m is None:
+            continue  # another target's file
+        if m["pid"]:
+            if (m["host"] or _host()) != _host() or _alive(int(m["pid"])):
+                continue  # a writer elsewhere, or still at work
+        else:
+            try:
+                if time.time() - tmp.stat().st_mtime < _OLD_FORMAT_AGE:
+                    continue
+            except FileNotFoundError:
+                continue
         tmp.unlink(missing_ok=True)
 
 
 def _alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
-    except ProcessLookupError:
+    except (ProcessLookupError, OverflowError):  # no such process (or no such pid at all)
         return False
     except PermissionError:
         return True  # exists, owned by someone else
@@ -92,15 +112,17 @@ def _alive(pid: int) -> bool:
 
 def clean_exit_on_signals() -> None:
     """SIGTERM and SIGHUP raise SystemExit(128 + signal) in the main thread instead of killing the
-    process outright, so temporary files are removed as after Ctrl-C. Handlers set by someone
-    else are left alone."""
-
+    process outright, so temporary files are removed as after Ctrl-C. A second signal kills at
+    once (a cleanup that waits on workers cannot hold a run hostage), forked children get the
+    default handlers back, and handlers set by someone else are left alone."""
     def _exit(signum, frame):
+        signal.signal(signum, signal.SIG_DFL)
         raise SystemExit(128 + signum)
 
-    for sig in (signal.SIGTERM, signal.SIGHUP):
-        if signal.getsignal(sig) == signal.SIG_DFL:
-            signal.signal(sig, _exit)
+    mine = [sig for sig in (signal.SIGTERM, signal.SIGHUP) if signal.getsignal(sig) == signal.SIG_DFL]
+    for sig in mine:
+        signal.signal(sig, _exit)
+    os.register_at_fork(after_in_child=lambda: [signal.signal(sig, signal.SIG_DFL) for sig in mine])
 
 
 def writable_dir(path: str | os.PathLike, error: type[Exception] = ValueError) -> Path:
@@ -179,6 +201,6 @@ def read_npz(path: str | os.PathLike, fmt: str, version: int, required, optional
             arrays = {name: z[name] for name in (*required, *optional) if name in names}
     except error:
         raise
-    except (zipfile.BadZipFile, OSError, ValueError, KeyError, EOFError, json.JSONDecodeError) as e:
+    except (zipfile.BadZipFile, zlib.error, OSError, ValueError, KeyError, EOFError, json.JSONDecodeError) as e:
         raise error(f"{path} is not a readable {fmt} {kind}: {e}") from e
     return arrays, manifest

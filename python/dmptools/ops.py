@@ -88,15 +88,20 @@ def _lengths(lengths, batch: int, t_max: int) -> torch.Tensor:
 _HALF = (torch.float16, torch.bfloat16)
 
 
-def _float32_for_half(op):
-    """Runs ``op`` in float32 when params are float16 / bfloat16 and casts the result back: the
-    integrators are not accurate in half precision (a rollout drifts by pixels, gradients overflow)."""
-    @functools.wraps(op)
-    def wrapper(params, *args, **kwargs):
-        if isinstance(params, torch.Tensor) and params.dtype in _HALF:
-            return op(params.float(), *args, **kwargs).to(params.dtype)
-        return op(params, *args, **kwargs)
-    return wrapper
+def _float32_for_half(cast_back: bool):
+    """Runs the op in float32 when params are float16 / bfloat16: the integrators are not accurate
+    in half precision (a rollout drifts by pixels, gradients overflow). Rollouts are cast back to
+    the params' dtype (``cast_back``); losses stay float32, as mixed-precision training keeps them
+    (a float16 loss overflows above 65504). Gradients reach the params in their own dtype."""
+    def decorate(op):
+        @functools.wraps(op)
+        def wrapper(params, *args, **kwargs):
+            if isinstance(params, torch.Tensor) and params.dtype in _HALF:
+                out = op(params.float(), *args, **kwargs)
+                return out.to(params.dtype) if cast_back else out
+            return op(params, *args, **kwargs)
+        return wrapper
+    return decorate
 
 
 def _check_finite_targets(targets: torch.Tensor, lengths: torch.Tensor, name: str = "targets") -> None:
@@ -194,7 +199,7 @@ class _DMPTrajectoryLossCpp(_FusedLoss):
             spec.core, _np(params), _np(targets), _np(lengths), spec.dt, True, _threads()), 4)
 
 
-@_float32_for_half
+@_float32_for_half(cast_back=True)
 def dmp_rollout(params: torch.Tensor, spec: DMP, n_steps: int, backend: str = "auto") -> torch.Tensor:
     """Differentiable DMP rollout: params (B, P) -> positions (B, n_steps, d) at t_i = i * spec.dt."""
     _check_params(params, spec.n_params)
@@ -206,7 +211,7 @@ def dmp_rollout(params: torch.Tensor, spec: DMP, n_steps: int, backend: str = "a
     return _DMPRolloutTorch.apply(params, spec, int(n_steps))
 
 
-@_float32_for_half
+@_float32_for_half(cast_back=False)
 def dmp_trajectory_loss(
     params: torch.Tensor, targets: torch.Tensor, spec: DMP, lengths=None, reduction: str = "mean",
     backend: str = "auto",
@@ -338,7 +343,7 @@ def _grid_batch(grid: torch.Tensor, params: torch.Tensor, lengths):
     return grid.to(params.dtype).contiguous(), _lengths(lengths, params.shape[0], grid.shape[1])
 
 
-@_float32_for_half
+@_float32_for_half(cast_back=True)
 def aldmp_rollout(params: torch.Tensor, grid: torch.Tensor, spec: ALDMP, lengths=None,
                   backend: str = "auto") -> torch.Tensor:
     """Differentiable normalized AL-DMP rollout: params (B, P) -> path (B, n, d).
@@ -362,7 +367,7 @@ def aldmp_rollout(params: torch.Tensor, grid: torch.Tensor, spec: ALDMP, lengths
     return _ALDMPRolloutTorch.apply(params, grid, lengths, spec)
 
 
-@_float32_for_half
+@_float32_for_half(cast_back=False)
 def aldmp_path_loss(params: torch.Tensor, targets: torch.Tensor, grid: torch.Tensor, spec: ALDMP,
                     lengths=None, reduction: str = "mean", backend: str = "auto") -> torch.Tensor:
     """Path loss (2.60): E_b = 1 / (2 n_b) sum_{i < n_b} |y(s_i) - target_i|^2, reduced over b.

@@ -80,8 +80,9 @@ def dmp_rollout_autograd_lean(spec: DMP, params: torch.Tensor, n_steps: int) -> 
     phase has a closed form, x_i = (1 - alpha_x dt / tau)^i, so the forcing term of every step is a
     few batched ops; the attractor is linear, so with h = dt / tau the Euler step is three fused
     multiply-adds: y' = y + h z and z' = (1 - h alpha_z) z - h alpha_z beta_z y + h (alpha_z beta_z g + f_i).
-    The same discrete map as :func:`dmp_rollout` up to rounding (no exponent shift, which the
-    default basis does not need)."""
+    The same discrete map as :func:`dmp_rollout` up to rounding, for the benchmarks' rollouts: it
+    skips the exponent shift of :func:`basis`, so past about t = 2 tau in float32 (where every
+    psi_k underflows) it gives NaN, which the ops never do."""
     az, bz, ax, dt = spec.alpha_z, spec.beta_z, spec.alpha_x, spec.dt
     c, h = _basis_tensors(spec, params)
     w, tau, g, y0, a = _dmp_parts(spec, params)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import re
 import zipfile
+import zlib
 from pathlib import Path
 
 import cv2
@@ -59,9 +60,9 @@ def read_images(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     try:
         with np.load(path, allow_pickle=False) as z:
             index, labels, images = z["index"], z["labels"], z["images"]
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as e:
         raise ValueError(f"{path}: not a readable a-MNIST image file with index, labels and images ({e})") from None
-    n = len(images)
+    n = len(images) if images.ndim else 0
     if images.shape != (n, SOURCE_SIZE, SOURCE_SIZE) or index.shape != (n,) or labels.shape != (n,):
         raise ValueError(f"{path}: expected images ({n}, {SOURCE_SIZE}, {SOURCE_SIZE}) with index and labels ({n},), "
                          f"got {images.shape}, {index.shape}, {labels.shape}")
@@ -155,7 +156,8 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
     if progress:
         progress("reading", len(files), len(files))
     if not out_images:
-        raise ValueError(f"{source}: none of the {len(files)} trajectory files has two time steps to fit")
+        wanted = "of digits 3 or 5 " if train_digits_only else ""
+        raise ValueError(f"{source}: none of the {len(files)} trajectory files {wanted}has two time steps to fit")
     labels_arr, groups = np.asarray(out_labels, np.int64), np.asarray(groups)
     train = np.isin(labels_arr, TRAIN_DIGITS)
     split = np.full(len(labels_arr), 2, np.int8)

@@ -192,13 +192,15 @@ def _spec(manifest: dict, key: str, cls):
 
 
 def _check_grids(s: np.ndarray, offsets: np.ndarray) -> None:
-    """Each sample's normalized arc length starts at 0, increases strictly and ends at 1 (2.23)."""
+    """Each sample's normalized arc length starts at 0, never decreases and ends at 1 (2.23). Equal
+    neighbours are allowed: points 1e-8 of the length apart are distinct in float64 but equal in
+    the float32 the file stores, and a zero step is a valid Euler step."""
     starts, ends = offsets[:-1], offsets[1:] - 1
     _expect(bool(np.all(s[starts] == 0)), "path_s does not start at 0 in every sample")
     _expect(bool(np.all((s >= 0) & (s <= 1 + 1e-6))), "path_s leaves [0, 1]")
     inner = np.ones(max(len(s) - 1, 0), bool)
     inner[ends[:-1]] = False  # the step from one sample's last point to the next sample's first
-    _expect(bool(np.all(np.diff(s)[inner] > 0)), "path_s does not increase within a sample")
+    _expect(bool(np.all(np.diff(s)[inner] >= 0)), "path_s decreases within a sample")
     long = ends > starts
     _expect(bool(np.all(np.abs(s[ends[long]] - 1) <= 1e-6)), "path_s does not end at 1 in every sample")
 

@@ -80,6 +80,10 @@ class DigitSettings:
         if len(self.split_fractions) != 3 or abs(sum(self.split_fractions) - 1) > 1e-9 or min(self.split_fractions) < 0:
             raise ValueError(f"split_fractions must be three non-negative numbers summing to 1, "
                              f"got {self.split_fractions}")
+        shortest = DMP(dt=self.dt).min_demo_samples
+        if self.n_samples < shortest:
+            raise ValueError(f"n_samples must be at least {shortest} (a DMP's Euler rollout is stable only for "
+                             f"tau > alpha_z dt / 4), got {self.n_samples}")
 
 
 def _sample(settings: DigitSettings, label: int, index: int):
