@@ -179,7 +179,7 @@ def test_half_precision_is_computed_in_float32(dtype, backend):
 def test_lengths_must_be_integers_everywhere():
     with pytest.raises(TypeError, match="lengths must be integers, got float64"):
         AL.rollout(np.zeros((1, AL.n_params)), np.linspace(0, 1, 20)[None], lengths=[10.7])
-    with pytest.raises(TypeError, match="lengths must be integers, got torch.float32"):
+    with pytest.raises(TypeError, match="lengths must be integers, got float32"):
         ops.aldmp_rollout(torch.zeros(1, AL.n_params, dtype=torch.float64), torch.linspace(0, 1, 20)[None],
                           AL, lengths=torch.tensor([10.7]))
     with pytest.raises(ValueError, match=r"lengths\[0\] = 21 is outside \[1, 20\]"):

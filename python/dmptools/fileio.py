@@ -9,8 +9,8 @@ import json
 import os
 import re
 import signal
+import secrets
 import socket
-import tempfile
 import time
 import zipfile
 import zlib
@@ -22,13 +22,6 @@ from typing import BinaryIO
 import numpy as np
 
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)  # fixed, so the same data gives the same bytes
-
-
-def _umask() -> int:
-    """The process umask (read by setting and restoring it: no file is created meanwhile)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
 
 
 def writable_file(path: str | os.PathLike, error: type[Exception] = ValueError) -> Path:
@@ -53,10 +46,8 @@ def atomic_file(path: str | os.PathLike) -> Iterator[BinaryIO]:
     removed first; :func:`clean_exit_on_signals` makes SIGTERM and SIGHUP clean up too."""
     path = writable_file(path, OSError)
     _remove_stale_temporaries(path)
-    fd, tmp = tempfile.mkstemp(prefix=f"{_temporary_prefix(path)}{os.getpid()}@{_host()}.", suffix=".tmp",
-                               dir=path.parent)
+    fd, tmp = _create_temporary(path)
     try:
-        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; a written file gets what open() gives
         with os.fdopen(fd, "wb") as f:
             yield f
             f.flush()
@@ -73,6 +64,18 @@ _OLD_FORMAT_AGE = 3600.0  # s: a temporary without a writer's pid and host is st
 
 def _host() -> str:
     return re.sub(r"[^A-Za-z0-9-]", "-", socket.gethostname())[:40] or "host"
+
+
+def _create_temporary(path: Path) -> tuple[int, str]:
+    """A new ``.NAME.PID@HOST.XXXXXXXX.tmp`` beside ``path``, opened exclusively with mode 0666 so
+    the kernel applies the umask as open() would (mkstemp makes 0600)."""
+    for _ in range(100):
+        tmp = str(path.parent / f"{_temporary_prefix(path)}{os.getpid()}@{_host()}.{secrets.token_hex(4)}.tmp")
+        try:
+            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), tmp
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"no free temporary name beside {path}")
 
 
 def _temporary_prefix(path: Path) -> str:

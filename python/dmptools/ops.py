@@ -27,6 +27,7 @@ from torch.autograd.function import once_differentiable
 
 from dmptools import _core
 from dmptools import torch_impl as ti
+from dmptools.arrays import as_lengths
 from dmptools.primitives import ALDMP, DMP
 
 _BACKENDS = ("auto", "cpp", "torch")
@@ -71,18 +72,10 @@ def _check_values_torch(params: torch.Tensor, tau_index: int | None = None) -> N
 
 
 def _lengths(lengths, batch: int, t_max: int) -> torch.Tensor:
-    if lengths is None:
-        return torch.full((batch,), t_max, dtype=torch.int64)
-    lengths = torch.as_tensor(lengths)
-    if lengths.dtype.is_floating_point or lengths.dtype == torch.bool:
-        raise TypeError(f"lengths must be integers, got {lengths.dtype}")
-    lengths = lengths.to(torch.int64).cpu()
-    if lengths.shape != (batch,):
-        raise ValueError(f"lengths must have shape ({batch},), got {tuple(lengths.shape)}")
-    if (lengths < 1).any() or (lengths > t_max).any():
-        b = int(((lengths < 1) | (lengths > t_max)).nonzero()[0])
-        raise ValueError(f"lengths[{b}] = {int(lengths[b])} is outside [1, {t_max}] (the padded length)")
-    return lengths
+    """Lengths (B,) as a CPU int64 tensor, by the rules of :func:`dmptools.arrays.as_lengths`."""
+    if isinstance(lengths, torch.Tensor):
+        lengths = lengths.detach().cpu().numpy()
+    return torch.from_numpy(as_lengths(lengths, batch, t_max))
 
 
 _HALF = (torch.float16, torch.bfloat16)

@@ -7,8 +7,6 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from dmptools.cli.progress import stage_progress
-
 app = typer.Typer(help="Generate datasets: synthetic digits (s-MNIST and variants), the a-MNIST import, "
                   "and robot ball throws.",
                   no_args_is_help=True)
@@ -65,6 +63,7 @@ def digits(
     preview: Path = typer.Option(None, "--preview", help="Also write a PNG grid of samples with trajectories."),
 ) -> None:
     """Synthetic digits with pen trajectories and fitted DMPs / normalized AL-DMPs."""
+    from dmptools.cli.progress import stage_progress
     from dmptools.digits import DigitSettings, generate_digits
     from dmptools.digits.preview import write_preview
 
@@ -93,6 +92,7 @@ def amnist(
     preview: Path = typer.Option(None, "--preview", help="Also write a PNG grid of samples with trajectories."),
 ) -> None:
     """Import a-MNIST: digits 3 and 5 for training (augmented), the others as a held-out test set."""
+    from dmptools.cli.progress import stage_progress
     from dmptools.digits.amnist import import_amnist
     from dmptools.digits.preview import write_preview
 
@@ -116,6 +116,7 @@ def throwing(
     preview: Path = typer.Option(None, "--preview", help="Also write a PNG like Fig. 3.4 / 3.5."),
 ) -> None:
     """Kinematic ball throws at a grid of targets (3.4.1), each encoded as a 67-parameter DMP."""
+    from dmptools.cli.progress import stage_progress
     from dmptools.throwing.dataset import generate_dataset
     from dmptools.throwing.figures import write_dataset_figure
 

@@ -87,25 +87,25 @@ def stage_progress() -> Iterator:
 
     console = Console(stderr=True)
     with ExitStack() as stack:
-        tasks: dict = {}
-        started: dict = {}
+        started: dict = {}  # stage -> start time (no terminal) or task id (terminal)
+        bar = None
 
         def update(stage: str, done: int, total: int) -> None:
+            nonlocal bar
             if not console.is_terminal:
                 if stage not in started:
                     started[stage] = time.perf_counter()
                     console.print(f"{stage}{f' {total}' if total > 1 else ''} ...", highlight=False)
-                elif done >= total and stage not in tasks:
-                    tasks[stage] = True
+                elif done >= total and started[stage] is not None:
                     console.print(f"{stage}: done in {time.perf_counter() - started[stage]:.1f} s", highlight=False)
+                    started[stage] = None  # reported
                 return
-            if "bar" not in tasks:
+            if bar is None:
                 columns = (TextColumn("{task.description:<9}"), BarColumn(bar_width=30), MofNCompleteColumn(),
                            TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
-                tasks["bar"] = stack.enter_context(Progress(*columns, console=console))
-            bar = tasks["bar"]
-            if stage not in tasks:
-                tasks[stage] = bar.add_task(stage, total=total)
-            bar.update(tasks[stage], completed=done, total=total)
+                bar = stack.enter_context(Progress(*columns, console=console))
+            if stage not in started:
+                started[stage] = bar.add_task(stage, total=total)
+            bar.update(started[stage], completed=done, total=total)
 
         yield update

@@ -71,6 +71,11 @@ def read_images(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return index, labels, images
 
 
+def source_image(image: np.ndarray, size: int) -> np.ndarray:
+    """A 28 px a-MNIST image (uint8) as a (size, size) float image in [0, 1] (bilinear, as cv2.resize)."""
+    return cv2.resize(image.astype(np.float32) / 255.0, (size, size), interpolation=cv2.INTER_LINEAR)
+
+
 def trajectory_files(folder: Path) -> list[Path]:
     """The image_<number>.json files of ``folder`` in number order; ValueError if there are none
     or one is named otherwise."""
@@ -83,10 +88,10 @@ def trajectory_files(folder: Path) -> list[Path]:
     return sorted(files, key=lambda p: int(p.stem.split("_")[1]))
 
 
-def resample(points_xy: np.ndarray, t: np.ndarray, dt: float, min_samples: int = 1) -> np.ndarray:
+def resample(points_xy: np.ndarray, t: np.ndarray, dt: float) -> np.ndarray:
     """Linear interpolation of the pen at t_i = i dt, i = 0 .. ceil(t_end / dt): the last sample is
-    the last pen point (held there past t_end, for at least ``min_samples`` samples in all)."""
-    ti = np.arange(max(int(np.ceil(t[-1] / dt - 1e-9)) + 1, min_samples)) * dt
+    the last pen point (held there past t_end)."""
+    ti = np.arange(int(np.ceil(t[-1] / dt - 1e-9)) + 1) * dt
     return np.stack([np.interp(ti, t, points_xy[:, k]) for k in range(2)], -1)
 
 
@@ -132,16 +137,15 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
         r = row_of[mnist_index]
         if int(labels[r]) != label:
             raise ValueError(f"{f}: label {label} disagrees with images.npz ({labels[r]})")
-        img = cv2.resize(images[r].astype(np.float32) / 255.0, (image_size, image_size), interpolation=cv2.INTER_LINEAR)
-        t = repair_times(pts[:, 2])
-        traj = resample(rescale_points(pts[:, :2], SOURCE_SIZE, image_size), t, dt)
+        img = source_image(images[r], image_size)
+        traj = resample(rescale_points(pts[:, :2], SOURCE_SIZE, image_size), repair_times(pts[:, 2]), dt)
         if len(traj) < 3:
             continue  # shorter than two time steps: nothing to fit
         if len(traj) < dmp.min_demo_samples:
             # the fastest strokes (a few take 0.12 s) rest at their end up to the shortest duration
             # whose Euler rollout is stable, which DMP.fit requires
             held += 1
-            traj = resample(rescale_points(pts[:, :2], SOURCE_SIZE, image_size), t, dt, dmp.min_demo_samples)
+            traj = np.concatenate([traj, np.repeat(traj[-1:], dmp.min_demo_samples - len(traj), axis=0)])
         n = copies if label in TRAIN_DIGITS else 1
         for copy in range(n):
             if copy == 0:

@@ -11,10 +11,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import cv2
 import numpy as np
 
-from dmptools.digits.amnist import SOURCE_SIZE, TRAIN_DIGITS
+from dmptools.digits.amnist import TRAIN_DIGITS, read_images, source_image
 from dmptools.digits.generate import DigitSettings, generate_digits
 from dmptools.nets.classifier import accuracy, train_classifier
 
@@ -23,13 +22,9 @@ PROTOCOL = {"n_per_digit": 2000, "epochs": 5, "lr": 0.05, "momentum": 0.9}  # 14
 
 def amnist_train_digit_images(source: str | os.PathLike, image_size: int = 40) -> tuple[np.ndarray, np.ndarray]:
     """The real images of digits 3 and 5 (originals, no augmentation), resized as ``gen-data amnist`` does."""
-    with np.load(Path(source) / "images.npz", allow_pickle=False) as z:
-        labels, images = z["labels"], z["images"]
-    if images.shape[1:] != (SOURCE_SIZE, SOURCE_SIZE):
-        raise ValueError(f"a-MNIST images must be {SOURCE_SIZE}x{SOURCE_SIZE}, got {images.shape[1:]}")
+    _, labels, images = read_images(Path(source) / "images.npz")
     keep = np.isin(labels, TRAIN_DIGITS)
-    x = np.stack([cv2.resize(a.astype(np.float32) / 255.0, (image_size, image_size), interpolation=cv2.INTER_LINEAR)
-                  for a in images[keep]])
+    x = np.stack([source_image(a, image_size) for a in images[keep]])
     return x, labels[keep].astype(np.int64)
 
 
