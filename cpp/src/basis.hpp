@@ -25,7 +25,8 @@ class Basis {
   using V = Lane<S, W>;
 
   explicit Basis(const Spec& spec)
-      : n_(spec.n_basis()), cutoff_(S(spec.rbf_cutoff)), c_(n_), h_(n_), r_(n_) {
+      : n_(spec.n_basis()), cutoff_(S(spec.rbf_cutoff)), floor_(V::Constant(-cutoff_).exp()), c_(n_), h_(n_),
+        r_(n_) {
     for (int k = 0; k < n_; ++k) c_[k] = S(spec.centers[k]), h_[k] = S(spec.widths[k]);
   }
 
@@ -37,7 +38,10 @@ class Basis {
     }
     V sum = V::Zero();
     for (int k = 0; k < n_; ++k) {
-      r_[k] = (r_[k] - m).max(-cutoff_).exp();
+      r_[k] -= m;
+      // Most basis functions are clamped in every lane (about 9 of 25 are not, per phase):
+      // they get the clamp's exp without computing it, bit for bit the same value.
+      r_[k] = r_[k].maxCoeff() > -cutoff_ ? V(r_[k].max(-cutoff_).exp()) : floor_;
       sum += r_[k];
     }
     const V inv = sum.inverse();
@@ -59,6 +63,7 @@ class Basis {
  private:
   int n_;
   S cutoff_;
+  V floor_;  // exp(-cutoff) in every lane, from the same vector exp as the unclamped terms
   std::vector<S> c_, h_;
   LaneVec<S, W> r_;
 };
