@@ -100,6 +100,28 @@ def test_composited_targets_follow_the_digits(runs):
         assert img[y, x].mean() > 0.5  # the pen path lies on the pasted digit's ink
 
 
+def test_background_runs_write_in_the_digit_frame(tmp_path):
+    """Trained on digits pasted onto backgrounds (target_frame "digit", the default), a network's
+    movements and the test targets are in the digit image's own pixels at every size; overlays
+    draw them where the digit was pasted. Runs recorded before the option are in the image frame."""
+    data = tmp_path / "bg.npz"
+    generate_digits(DigitSettings(digits=(0, 8), n_per_digit=10, background=56, seed=4)).save(data)
+    train(TrainConfig(data=str(data), model="cimednet-plus", epochs=1, threads=1), tmp_path / "run")
+    run = load_run(tmp_path / "run")
+    assert run.frame == "digit"
+    ev = evaluate(run, load_dataset(data), size=100)
+    assert ev.frame == "digit" and ev.images.shape[1:] == (100, 100)
+    for i in range(4):
+        assert ((ev.targets[i] >= 0) & (ev.targets[i] < 40)).all()
+        x, y = np.round(ev.drawn(i)[0]).astype(int).T
+        assert ev.images[i][y, x].mean() > 0.5  # drawn on the pasted digit's ink
+        assert np.allclose(ev.in_digit_frame(ev.predicted)[i], ev.predicted[i])
+    config = json.loads((tmp_path / "run" / "config.json").read_text())
+    del config["options"]["target_frame"]
+    (tmp_path / "run" / "config.json").write_text(json.dumps(config))
+    assert load_run(tmp_path / "run").frame == "image"
+
+
 def test_statistics_agree_with_scipy():
     rng = np.random.default_rng(0)
     a, b, c = rng.normal(1.0, 0.2, 50), rng.normal(1.2, 0.3, 60), rng.normal(1.1, 0.2, 40)

@@ -120,7 +120,7 @@ def test_resume_with_dropout_and_classifier(small, tmp_path):
 
 def test_backgrounds_are_composited_afresh_and_targets_follow(with_background):
     data = load_dataset(with_background)
-    td = TrainingData(data, "dmp", seed=0)
+    td = TrainingData(data, "dmp", seed=0, frame="image")
     assert td.composites
     e1, e2 = td.train_epoch(1), td.train_epoch(2)
     assert not torch.equal(e1.images, e2.images)
@@ -136,6 +136,28 @@ def test_backgrounds_are_composited_afresh_and_targets_follow(with_background):
             inside = (x >= 0) & (x < 56) & (r >= 0) & (r < 56)
             assert inside.all()
             assert split.images[b].numpy()[r, x].mean() > 0.5
+
+
+def test_digit_frame_targets_stay_with_the_digit_shape(with_background):
+    """The dissertation's task (2.5.1.3): one target per digit shape, wherever it was pasted."""
+    data = load_dataset(with_background)
+    td = TrainingData(data, "dmp", seed=0)  # frame="digit" is the default
+    e1, e2 = td.train_epoch(1), td.train_epoch(2)
+    assert not torch.equal(e1.images, e2.images)
+    assert torch.equal(e1.params, e2.params) and torch.equal(e1.points, e2.points)
+    spec, side = data.dmp_spec, data.digit_images.shape[1]
+    for split in (e1, td.val):
+        y = spec.rollout(split.params.double().numpy(), split.points.shape[1])
+        assert np.linalg.norm(y - split.points.numpy(), axis=2).max() < 1.6
+        for b in range(3):  # the pen runs over the ink of the digit image itself
+            x, r = np.round(split.points[b].numpy()).astype(int).T
+            assert ((x >= 0) & (x < side) & (r >= 0) & (r < side)).all()
+            assert data.digit_images[split.index[b]][r, x].mean() > 0.5
+    image = TrainingData(data, "dmp", seed=0, frame="image").val
+    o = torch.as_tensor(data.digit_offsets[td.val.index], dtype=torch.float32)
+    assert torch.allclose(image.points, td.val.points + o[:, None, :], atol=1e-4)
+    with pytest.raises(ValueError, match="frame must be 'digit' or 'image'"):
+        TrainingData(data, "dmp", frame="page")
 
 
 def test_translate_params_moves_the_movement():

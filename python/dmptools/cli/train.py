@@ -34,6 +34,10 @@ def train(
                                         "this (px)."),
     parameter_space: str = typer.Option("standardised", "--parameter-space",
                                         help="Parameter loss on standardised (default) or raw values."),
+    target_frame: str = typer.Option("digit", "--target-frame",
+                                     help="Datasets with a background: digit (targets in the pasted digit's own "
+                                     "frame, wherever it lies: the dissertation's task) or image (where the digit "
+                                     "lies in the background)."),
     seed: int = typer.Option(0, "--seed", min=0, help="Random seed: the same seed gives the same run."),
     device: str = typer.Option("auto", "--device", help="auto (CUDA when present), cpu or cuda[:N]."),
     threads: int = typer.Option(0, "--threads", min=0, help="CPU threads (0: torch's default)."),
@@ -52,7 +56,8 @@ def train(
                                  pretrain_epochs=pretrain_epochs, lr=lr, batch_size=batch_size,
                                  reset_every=reset_every, patience=patience, seed=seed, conv_init=conv_init,
                                  freeze_conv=freeze_conv, max_fit_error=max_fit_error,
-                                 parameter_space=parameter_space, device=device, threads=threads)
+                                 parameter_space=parameter_space, target_frame=target_frame, device=device,
+                                 threads=threads)
         except ValueError as e:
             raise typer.BadParameter(str(e)) from e
     try:

@@ -34,10 +34,21 @@ class Evaluation:
     index: np.ndarray          # dataset indices
     labels: np.ndarray
     errors: np.ndarray         # DTW error, px
-    predicted: list            # predicted paths (n_j, 2), in the evaluated images' pixels
+    predicted: list            # predicted paths (n_j, 2), px, in the run's target frame
     targets: list              # test trajectories, same frame
     images: np.ndarray         # the images the network saw
     size: int                  # their side, px
+    offsets: np.ndarray        # (B, 2): where each digit image sits in ``images`` (zeros without background)
+    frame: str = "image"       # "digit": paths in the digit image's own frame; "image": in ``images``
+
+    def drawn(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """The test and the predicted path of sample ``i`` in the pixels of ``images[i]`` (overlays)."""
+        o = self.offsets[i] if self.frame == "digit" else 0.0
+        return self.targets[i] + o, self.predicted[i] + o
+
+    def in_digit_frame(self, paths: list) -> list:
+        """Paths of this evaluation's frame in the digit image's own pixels (for legibility)."""
+        return list(paths) if self.frame == "digit" else [p - o for p, o in zip(paths, self.offsets)]
 
 
 def check_compatible(run: Run, data: DigitDataset) -> None:
@@ -94,8 +105,10 @@ def evaluate(run: Run, data: DigitDataset, split: str = "test", size: int | None
     index = data.indices(split)
     if len(index) == 0:
         raise EvaluationError(f"the dataset has no {split!r} samples")
+    frame = run.frame
     if size is None:
-        images, targets = data.images[index], [data.trajectories[j] for j in index]
+        images, (_, raw) = data.images[index], digit_frame(data, index)
+        offsets = data.digit_offsets[index] if data.digit_offsets is not None else np.zeros((len(index), 2))
     else:
         if not run.model.variable_size:
             raise EvaluationError(f"{run.model.name} has a fixed input size; --sizes needs cimednet-plus or vimednet")
@@ -104,7 +117,7 @@ def evaluate(run: Run, data: DigitDataset, split: str = "test", size: int | None
             raise EvaluationError(f"size {size} px cannot hold {digits.shape[1]} px digit images")
         images, offsets = composite(digits, background_bank("test", size, seed=seed),
                                     np.random.default_rng([seed, size]))
-        targets = [t + o for t, o in zip(raw, offsets)]
+    targets = raw if frame == "digit" else [t + o for t, o in zip(raw, offsets)]
     params = []
     for chunk in np.array_split(np.arange(len(index)), max(1, len(index) // 256)):
         params.append(run.predict(images[chunk]))
@@ -113,4 +126,5 @@ def evaluate(run: Run, data: DigitDataset, split: str = "test", size: int | None
     params = np.concatenate(params)
     predicted = predicted_paths(run, params, [len(t) for t in targets])
     errors = dtw_errors(predicted, targets, step, normalize, threads)
-    return Evaluation(index, data.labels[index], errors, predicted, targets, images, int(images.shape[1]))
+    return Evaluation(index, data.labels[index], errors, predicted, targets, images, int(images.shape[1]),
+                      np.asarray(offsets, np.float64), frame)

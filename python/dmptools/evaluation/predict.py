@@ -1,7 +1,8 @@
 """``dmptools eval predict``: image files in, executable movements out.
 
 For each image: the predicted trajectory as CSV (``t, x, y``: seconds and pixels of the network
-input, x = column, y = row), the primitive as JSON (``spec`` loads with ``DMP.from_dict`` /
+input, x = column, y = row; for a network trained on backgrounds in the digit frame, pixels of a
+digit image, as the JSON's ``frame`` says), the primitive as JSON (``spec`` loads with ``DMP.from_dict`` /
 ``ALDMP.from_dict``, ``params`` in its layout) and an overlay PNG.
 """
 
@@ -35,11 +36,16 @@ def trajectory(spec, params: np.ndarray, duration: float, dt: float = 0.01) -> t
     return t, y
 
 
+def _settings(run) -> dict:
+    return run.config.get("dataset", {}).get("manifest", {}).get("settings", {})
+
+
 def sheet_size(run) -> int:
     """The side a found sheet is warped to: the digit size the network was trained on (for a
     network trained on digits pasted onto backgrounds, the digits' size, not the background's)."""
-    settings = run.config.get("dataset", {}).get("manifest", {}).get("settings", {})
-    return int(settings.get("image_size", run.model.image_size)) if run.model.variable_size else run.model.image_size
+    if not run.model.variable_size:
+        return run.model.image_size
+    return int(_settings(run).get("image_size", run.model.image_size))
 
 
 def predict_images(run_dir: str | os.PathLike, images: Sequence[str | os.PathLike], out: str | os.PathLike,
@@ -66,17 +72,22 @@ def predict_images(run_dir: str | os.PathLike, images: Sequence[str | os.PathLik
     for path, stem, x in zip(images, stems, inputs):
         params = run.predict(x[None])[0]
         t, y = trajectory(run.spec, params, duration)
+        digit = run.frame == "digit"
+        side = sheet_size(run)
+        frame = (f"pixels of a {side} x {side} digit image (the digit's own frame, wherever it is in the input)"
+                 if digit else f"pixels of the {x.shape[1]} x {x.shape[0]} network input")
         buf = io.StringIO()
         np.savetxt(buf, np.column_stack([t, y]), delimiter=",", header="t,x,y", comments="", fmt="%.6f")
         doc = {"format": PRIMITIVE_FORMAT, "version": 1, "image": str(path), "run": str(run_dir),
-               "frame": f"pixels of the {x.shape[1]} x {x.shape[0]} network input, x = column, y = row (down)",
+               "frame": f"{frame}, x = column, y = row (down)",
                "sheet": sheet, "spec": run.spec.to_dict(), "params": params.tolist(),
                "duration_s": float(t[-1])}
         for name, content in ((f"{stem}.csv", buf.getvalue().encode()),
                               (f"{stem}.json", (json.dumps(doc, indent=2) + "\n").encode())):
             with atomic_file(out / name) as f:
                 f.write(content)
-        figures.write_png(figures.overlay_tile(x, None, y, tile=max(160, 4 * max(x.shape))), out / f"{stem}.png")
+        page = np.zeros((side, side), np.float32) if digit else x  # a digit-frame movement on a blank digit page
+        figures.write_png(figures.overlay_tile(page, None, y, tile=max(160, 4 * max(page.shape))), out / f"{stem}.png")
         results.append({"image": str(path), "csv": str(out / f"{stem}.csv"), "n_points": len(t),
                         "duration_s": float(t[-1])})
     return results

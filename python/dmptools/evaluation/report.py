@@ -56,7 +56,7 @@ def _pm(s: dict) -> str:
 
 def overlay(ev: Evaluation, per_label: int = 4, tile: int = 160) -> np.ndarray:
     """A grid: one row per digit, the first ``per_label`` samples, test path blue, predicted red."""
-    rows = [[figures.overlay_tile(ev.images[i], ev.targets[i], ev.predicted[i], tile) for i in pos]
+    rows = [[figures.overlay_tile(ev.images[i], *ev.drawn(i), tile) for i in pos]
             for pos in figures.pick_per_label(ev.labels, per_label)]
     return figures.grid(rows)
 
@@ -103,7 +103,7 @@ def _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, th
     if by_size:
         _write_text(out / "sizes.csv", "".join(errors_csv(e, s) if i == 0 else errors_csv(e, s).split("\n", 1)[1]
                                                for i, (s, e) in enumerate(by_size.items())))
-        figures.write_png(figures.grid([[figures.overlay_tile(e.images[i], e.targets[i], e.predicted[i])
+        figures.write_png(figures.grid([[figures.overlay_tile(e.images[i], *e.drawn(i))
                                          for i in range(min(6, len(e.index)))] for e in by_size.values()]),
                           out / "sizes.png")
     figures.write_png(overlay(ev), out / "overlay.png")
@@ -118,9 +118,8 @@ def _legibility(run, data, ev: Evaluation, out: Path, progress, cache=None) -> d
     frame_images, _ = digit_frame(data, ev.index[:1])
     size = int(frame_images.shape[1])
     clf = legibility.clean_classifier(size, cache=cache or out.parent / f"legibility-classifier-{size}.pt")
-    shift = data.digit_offsets[ev.index] if data.digit_images is not None else np.zeros((len(ev.index), 2))
-    pred = legibility.read_as(clf, [p - o for p, o in zip(ev.predicted, shift)], size)
-    true = legibility.read_as(clf, [t - o for t, o in zip(ev.targets, shift)], size)
+    pred = legibility.read_as(clf, ev.in_digit_frame(ev.predicted), size)
+    true = legibility.read_as(clf, ev.in_digit_frame(ev.targets), size)
     if progress:
         progress(len(ev.index))
     per = {str(int(k)): {"predicted": float((pred[ev.labels == k] == k).mean()),

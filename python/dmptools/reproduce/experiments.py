@@ -94,7 +94,7 @@ COST = {"imednet": 1.4, "cimednet-fc": 0.75, "cimednet": 1.0, "cimednet-plus": 0
 
 
 def _train(name: str, data: str, sc: dict, model: str, loss: str, head: str = "dmp", samples: int | None = None,
-           image: int = 40, epochs: str = "epochs", **options) -> Step:
+           image: int = 40, epochs: str = "epochs", background: bool = False, **options) -> Step:
     """A training run of ``model`` on the dataset of step ``data``; physical losses are pretrained
     with the parameter loss for the scale's ``pretrain`` epochs (2.5.2), at most half of the run:
     the rest trains on the loss the table is about."""
@@ -102,6 +102,8 @@ def _train(name: str, data: str, sc: dict, model: str, loss: str, head: str = "d
     pretrain = min(sc["pretrain"], n_epochs // 2) if loss in ("trajectory", "path") else 0
     cfg = TrainConfig(data=f"@{data}/data.npz", model=model, head=head, loss=loss, epochs=n_epochs,
                       pretrain_epochs=pretrain, patience=sc["patience"], threads=1, **options).to_dict()
+    if not background:
+        del cfg["target_frame"]  # no effect without a background: the step keeps its key (and its result)
     n = samples if samples is not None else 7 * sc["per_digit"]
     return Step(name, "train", cfg, cost=COST[model] * n * n_epochs / 2e5 * (image / 40) ** 2)
 
@@ -400,14 +402,14 @@ def _block_steps(key: str, sc: dict) -> list[Step]:
         data = _bg_data(digits, variant, 80, sc)
         run = f"train-{key}-{model}"
         steps += [data, _train(run, data.name, sc, model, loss, head=head, samples=n_train, image=80,
-                               epochs="bg_epochs"),
+                               epochs="bg_epochs", background=True),
                   _evaluate(f"eval-{key}-{model}", run, f"@{data.name}/data.npz", sc, legible=False,
                             sizes=sc["eval_sizes"])]
     for size in sc["cimednet_sizes"]:
         data = _bg_data(digits, variant, size, sc)
         run = f"train-{key}-cimednet-{size}"
         steps += [data, _train(run, data.name, sc, "cimednet", loss, head=head, samples=n_train, image=size,
-                               epochs="bg_epochs"),
+                               epochs="bg_epochs", background=True),
                   _evaluate(f"eval-{key}-cimednet-{size}", run, f"@{data.name}/data.npz", sc, legible=False)]
     return steps
 

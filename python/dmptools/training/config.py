@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from dmptools.nets import NAMES
 
 LOSSES = {"dmp": ("parameter", "trajectory"), "aldmp": ("parameter", "path")}
+TARGET_FRAMES = ("digit", "image")
 
 
 @dataclass(frozen=True)
@@ -30,6 +31,9 @@ class TrainConfig:
     classifier_epochs: int = 10      # SGD epochs of that classifier (2.5.2)
     max_fit_error: float = 1.0       # AL-DMP head: samples whose stored fit is worse (px) are left out
     parameter_space: str = "standardised"  # parameter loss on standardised ("standardised") or raw values
+    target_frame: str = "digit"      # background datasets: targets in the pasted digit's own frame ("digit",
+                                     # the dissertation's: one output per digit shape, wherever it lies) or
+                                     # where the digit lies in the background image ("image")
     device: str = "auto"             # "auto": CUDA when present, else CPU
     threads: int = 0                 # torch CPU threads; 0 keeps torch's default
 
@@ -62,6 +66,8 @@ class TrainConfig:
             raise ValueError(f"max_fit_error must be positive, got {self.max_fit_error}")
         if self.parameter_space not in ("standardised", "raw"):
             raise ValueError(f"parameter_space must be 'standardised' or 'raw', got {self.parameter_space!r}")
+        if self.target_frame not in TARGET_FRAMES:
+            raise ValueError(f"target_frame must be 'digit' or 'image', got {self.target_frame!r}")
         if self.device not in ("auto", "cpu", "cuda") and not self.device.startswith("cuda:"):
             raise ValueError(f"device must be auto, cpu or cuda[:N], got {self.device!r}")
         if self.threads < 0 or self.classifier_epochs < 1:
@@ -77,6 +83,8 @@ class TrainConfig:
     @staticmethod
     def from_dict(d: dict) -> "TrainConfig":
         names = {f.name for f in dataclasses.fields(TrainConfig)}
+        if "target_frame" not in d:  # runs recorded before the option existed were trained in the image frame
+            d = {**d, "target_frame": "image"}
         unknown = set(d) - names
         if unknown:
             raise ValueError(f"unknown training options {sorted(unknown)}")

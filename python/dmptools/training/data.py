@@ -58,11 +58,16 @@ class TrainingData:
     AL-DMP targets are taken only from samples whose stored fit error is at most
     ``max_fit_error`` px (digits with cusps cannot be represented, 2.5.1.2); ``excluded`` lists
     the samples left out. Datasets with a background (and their ``digit_images``) are composited
-    afresh for every training epoch by :meth:`train_epoch`.
+    afresh for every training epoch by :meth:`train_epoch`. Their targets lie in the pasted digit's
+    own frame (``frame="digit"``: the dissertation's task, one target per digit shape whatever the
+    position, 2.5.1.3) or where the digit lies in the background (``"image"``).
     """
 
-    def __init__(self, data: DigitDataset, head: str, max_fit_error: float = 1.0, seed: int = 0):
-        self.head, self.seed = head, seed
+    def __init__(self, data: DigitDataset, head: str, max_fit_error: float = 1.0, seed: int = 0,
+                 frame: str = "digit"):
+        if frame not in ("digit", "image"):
+            raise ValueError(f"frame must be 'digit' or 'image', got {frame!r}")
+        self.head, self.seed, self.frame = head, seed, frame
         self.spec = data.dmp_spec if head == "dmp" else data.aldmp_spec
         self.excluded = np.zeros(0, np.int64)
         keep = np.ones(len(data), bool)
@@ -83,11 +88,8 @@ class TrainingData:
         self.val = self._split(data, self.val_index)
         self._digits = None
         if data.digit_images is not None:
-            # targets without the stored offsets, to be shifted by each epoch's new ones
-            o = data.digit_offsets[self.train_index]
             self._digits = data.digit_images[self.train_index]
-            self._raw_params = translate_params(self.train.params.numpy(), -o, self.spec)
-            self._raw_points = self.train.points - torch.as_tensor(o, dtype=torch.float32)[:, None, :]
+            self._offsets_of_train = data.digit_offsets[self.train_index]
             self._bank = background_bank("train", self.image_size, seed=int(data.manifest.get("seed", 0)))
             self._blur = float(data.manifest.get("settings", {}).get("background_blur", 0.5))
 
@@ -103,18 +105,28 @@ class TrainingData:
         else:
             points, s, lengths = data.padded_paths(index)
             params, grid = data.aldmp_params[index], torch.as_tensor(s, dtype=torch.float32)
+        if data.digit_offsets is not None and self.frame == "digit":  # stored targets follow the stored offsets
+            o = data.digit_offsets[index]
+            params, points = translate_params(params, -o, self.spec), points - o[:, None, :]
         return Split(index, data.labels[index], torch.as_tensor(data.images[index]),
                      torch.as_tensor(params, dtype=torch.float32), torch.as_tensor(points, dtype=torch.float32),
                      torch.as_tensor(lengths), grid)
 
+    def _moved(self, split: Split, offsets: np.ndarray) -> Split:
+        """``split`` with its targets (parameters and points) shifted by offsets (B, 2)."""
+        params = translate_params(split.params.numpy().astype(np.float64), offsets, self.spec)
+        return replace(split, params=torch.as_tensor(params, dtype=torch.float32),
+                       points=split.points + torch.as_tensor(offsets, dtype=torch.float32)[:, None, :])
+
     def train_epoch(self, epoch: int) -> Split:
         """The training split of ``epoch``: new positions and backgrounds when compositing,
-        drawn from a generator seeded by (seed, epoch), so a resumed run sees the same images."""
+        drawn from a generator seeded by (seed, epoch), so a resumed run sees the same images;
+        in the image frame the targets move with the digits."""
         if self._digits is None:
             return self.train
         rng = np.random.default_rng([self.seed, epoch, 7])
         images, offsets = composite(self._digits, self._bank, rng, self._blur)
-        params = translate_params(self._raw_params, offsets, self.spec)
-        points = self._raw_points + torch.as_tensor(offsets, dtype=torch.float32)[:, None, :]
-        return replace(self.train, images=torch.as_tensor(images), params=torch.as_tensor(params, dtype=torch.float32),
-                       points=points)
+        if self.frame == "digit":
+            return replace(self.train, images=torch.as_tensor(images))
+        moved = self._moved(self.train, offsets - self._offsets_of_train)
+        return replace(moved, images=torch.as_tensor(images))

@@ -151,7 +151,7 @@ class _Loop:
         if stored is not None and stored["dataset"]["sha256"] != self.dataset_sha:
             raise RunError(f"the dataset {path} changed since {out} was started (sha256 differs)")
         dataset = load_dataset(path)
-        self.data = TrainingData(dataset, config.head, config.max_fit_error, config.seed)
+        self.data = TrainingData(dataset, config.head, config.max_fit_error, config.seed, config.target_frame)
         self.spec = self.data.spec
         torch.manual_seed(_seed(config.seed, 0, 1))
         self.model = nets.build(config.model, config.head, self.data.image_size, self.spec).to(device)

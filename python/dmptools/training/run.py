@@ -33,6 +33,14 @@ class Run:
     def options(self) -> TrainConfig:
         return TrainConfig.from_dict(self.config["options"])
 
+    @property
+    def frame(self) -> str:
+        """"digit" when trained on digits pasted onto backgrounds with targets in the digit's own
+        frame (its movements are in a digit image's pixels, wherever the digit is); else "image"
+        (its movements are in the pixels of its input)."""
+        settings = self.config.get("dataset", {}).get("manifest", {}).get("settings", {})
+        return "digit" if settings.get("background") and self.options.target_frame == "digit" else "image"
+
     @torch.no_grad()
     def predict(self, images, batch_size: int | None = None) -> np.ndarray:
         """Real parameters (B, P) float64 for images (B, H, W) in the dataset's convention
