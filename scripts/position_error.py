@@ -16,6 +16,7 @@ import numpy as np
 import torch
 
 from dmptools.digits.dataset import load_dataset
+from dmptools.training.data import translate_params
 from dmptools.training.run import load_run
 
 SPLITS = {"train": 0, "val": 1, "test": 2}
@@ -34,6 +35,10 @@ def main() -> None:
         raise SystemExit("the run must have a DMP head (its targets are time-sampled trajectories)")
     index = np.flatnonzero(data.split == SPLITS[a.split])[: a.n]
     points, lengths = data.padded_trajectories(index)
+    true = data.dmp_params[index]
+    if run.frame == "digit" and data.digit_offsets is not None:  # compare in the run's frame
+        o = data.digit_offsets[index]
+        points, true = points - o[:, None, :], translate_params(true, -o, run.spec)
     params = run.predict(data.images[index])
     err, shape = [], []
     for p, target, n in zip(params, points, lengths):
@@ -41,8 +46,8 @@ def main() -> None:
         err.append(np.linalg.norm(d, axis=1).mean())
         shape.append(np.linalg.norm(d - d.mean(0), axis=1).mean())
     y0 = run.spec.layout["y0"]
-    corr = [np.corrcoef(params[:, y0][:, k], data.dmp_params[index][:, y0][:, k])[0, 1] for k in range(2)]
-    print(f"{run.model.name} on {len(index)} {a.split} samples: error {np.mean(err):.2f} px, "
+    corr = [np.corrcoef(params[:, y0][:, k], true[:, y0][:, k])[0, 1] for k in range(2)]
+    print(f"{run.model.name} ({run.frame} frame) on {len(index)} {a.split} samples: error {np.mean(err):.2f} px, "
           f"after the best translation {np.mean(shape):.2f} px; "
           f"correlation of predicted and true start x {corr[0]:.2f}, y {corr[1]:.2f}")
 

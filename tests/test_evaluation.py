@@ -117,7 +117,7 @@ def test_background_runs_write_in_the_digit_frame(tmp_path):
         assert ev.images[i][y, x].mean() > 0.5  # drawn on the pasted digit's ink
         assert np.allclose(ev.in_digit_frame(ev.predicted)[i], ev.predicted[i])
     config = json.loads((tmp_path / "run" / "config.json").read_text())
-    del config["options"]["target_frame"]
+    del config["options"]["target_frame"], config["samples"]["frame"]
     (tmp_path / "run" / "config.json").write_text(json.dumps(config))
     assert load_run(tmp_path / "run").frame == "image"
 

@@ -96,6 +96,8 @@ def test_resume_equals_uninterrupted_training(with_background, tmp_path):
         train(cfg, tmp_path / "killed")
     with pytest.raises(RunError, match="differ"):
         train(TrainConfig(**{**cfg.to_dict(), "lr": 1e-3}), tmp_path / "killed", resume=True)
+    with pytest.raises(RunError, match="target_frame"):  # with a background the frame is the task
+        train(TrainConfig(**{**cfg.to_dict(), "target_frame": "image"}), tmp_path / "killed", resume=True)
     train(None, tmp_path / "killed", resume=True)
     _assert_same_weights(tmp_path / "whole" / "last.pt", tmp_path / "killed" / "last.pt")
     _assert_same_weights(tmp_path / "whole" / "best.pt", tmp_path / "killed" / "best.pt")
@@ -109,6 +111,12 @@ def test_resume_with_dropout_and_classifier(small, tmp_path):
     train(cfg, tmp_path / "whole")
     with pytest.raises(KeyboardInterrupt):
         train(cfg, tmp_path / "killed", progress=_interrupt_after(1))
+    # a run recorded before target_frame existed reads as the image frame, which without a
+    # background is no difference: resuming it with the full options works
+    path = tmp_path / "killed" / "config.json"
+    doc = json.loads(path.read_text())
+    del doc["options"]["target_frame"], doc["samples"]["frame"]
+    path.write_text(json.dumps(doc))
     train(cfg, tmp_path / "killed", resume=True)
     _assert_same_weights(tmp_path / "whole" / "last.pt", tmp_path / "killed" / "last.pt")
     # frozen: the convolutions are the classifier's, untouched by training

@@ -77,14 +77,18 @@ class TrainConfig:
         """The loss of epoch ``epoch`` (counted from 1): parameter while pretraining, then ``loss``."""
         return "parameter" if epoch <= self.pretrain_epochs else self.loss
 
+    @staticmethod
+    def from_stored(d: dict) -> "TrainConfig":
+        """The options of a recorded run: runs recorded before ``target_frame`` existed were
+        trained in the image frame."""
+        return TrainConfig.from_dict({"target_frame": "image", **d})
+
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
     @staticmethod
     def from_dict(d: dict) -> "TrainConfig":
         names = {f.name for f in dataclasses.fields(TrainConfig)}
-        if "target_frame" not in d:  # runs recorded before the option existed were trained in the image frame
-            d = {**d, "target_frame": "image"}
         unknown = set(d) - names
         if unknown:
             raise ValueError(f"unknown training options {sorted(unknown)}")

@@ -130,11 +130,13 @@ class _Loop:
         stored = read_run_config(out) if resume else None
         if stored is not None:
             try:
-                saved = TrainConfig.from_dict(stored["options"])
+                saved = TrainConfig.from_stored(stored["options"])
             except (TypeError, ValueError) as e:
                 raise RunError(f"{out / 'config.json'} holds invalid options: {e}") from e
             if config is not None:
-                diff = [k for k, v in config.to_dict().items() if k not in RUNTIME_OPTIONS and saved.to_dict()[k] != v]
+                background = stored.get("samples", {}).get("composited_each_epoch")
+                diff = [k for k, v in config.to_dict().items() if k not in RUNTIME_OPTIONS and saved.to_dict()[k] != v
+                        and (background or k != "target_frame")]  # the frame means nothing without a background
                 if diff:
                     raise RunError(f"--resume: options {diff} differ from those {out} was started with")
                 saved = TrainConfig.from_dict({**saved.to_dict(), **{k: getattr(config, k) for k in RUNTIME_OPTIONS}})
@@ -208,7 +210,8 @@ class _Loop:
             "model": {**self.expect, "n_parameters": nets.n_trainable(self.model),
                       "published_parameters": nets.PUBLISHED_PARAMETERS[c.model]},
             "samples": {"train": len(self.data.train), "val": len(self.data.val),
-                        "composited_each_epoch": self.data.composites},
+                        "composited_each_epoch": self.data.composites,
+                        "frame": c.target_frame if self.data.composites else "image"},
             "excluded": {"max_fit_error_px": c.max_fit_error if c.head == "aldmp" else None,
                          "count": len(self.data.excluded), "by_digit": self.data.excluded_labels},
             "classifier_val_accuracy": getattr(self, "classifier_accuracy", None),

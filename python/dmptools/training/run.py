@@ -31,15 +31,18 @@ class Run:
 
     @property
     def options(self) -> TrainConfig:
-        return TrainConfig.from_dict(self.config["options"])
+        return TrainConfig.from_stored(self.config["options"])
 
     @property
     def frame(self) -> str:
         """"digit" when trained on digits pasted onto backgrounds with targets in the digit's own
         frame (its movements are in a digit image's pixels, wherever the digit is); else "image"
         (its movements are in the pixels of its input)."""
-        settings = self.config.get("dataset", {}).get("manifest", {}).get("settings", {})
-        return "digit" if settings.get("background") and self.options.target_frame == "digit" else "image"
+        recorded = self.config.get("samples", {}).get("frame")
+        if recorded is not None:
+            return recorded
+        composited = self.config.get("samples", {}).get("composited_each_epoch")
+        return "digit" if composited and self.options.target_frame == "digit" else "image"
 
     @torch.no_grad()
     def predict(self, images, batch_size: int | None = None) -> np.ndarray:
