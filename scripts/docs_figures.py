@@ -6,7 +6,8 @@
 demo-overlay.png (two s-MNIST test digits per class from the demo's Table 2.2 overlay),
 amnist-transfer-smnist.png (two held-out a-MNIST digits per class from its a-MNIST overlay),
 natural-vs-amnist.png (real a-MNIST 3s and 5s above generated natural ones) and, given a reduced
-run, amnist-transfer-natural.png (the natural-trained network on the held-out a-MNIST digits).
+run, amnist-transfer-natural.png (the natural-trained network on the held-out a-MNIST digits) and
+sizes-vimednet-aldmp.png (Table 2.5's VIMEDNet at every test size).
 """
 
 from __future__ import annotations
@@ -48,6 +49,9 @@ def main(demo: Path, amnist: Path, reduced: Path | None = None) -> None:
     if reduced is not None:
         overlay = reduced / "steps" / "eval-amnist-natural" / "overlay.png"
         cv2.imwrite(str(OUT / "amnist-transfer-natural.png"), two_per_class(overlay), png)
+        sizes = cv2.imread(str(reduced / "steps" / "eval-t25-al-vimednet" / "sizes.png"))
+        cv2.imwrite(str(OUT / "sizes-vimednet-aldmp.png"),
+                    cv2.resize(sizes, (sizes.shape[1] // 2, sizes.shape[0] // 2), interpolation=cv2.INTER_AREA), png)
 
 
 if __name__ == "__main__":
