@@ -12,7 +12,7 @@ import typer
 def reproduce(
     out: Path = typer.Option(..., "--out", help="Folder for report.md, its figures and every step's files; "
                                                 "re-running with it reuses the finished steps."),
-    scale: str = typer.Option("demo", "--scale", help="demo (minutes on 2 CPU cores), reduced (about 3.5 hours) "
+    scale: str = typer.Option("demo", "--scale", help="demo (minutes on 2 CPU cores), reduced (about 3 hours) "
                                                       "or full (the dissertation's counts: a GPU or a cluster)."),
     only: list[str] = typer.Option([], "--only", help="Run only this experiment (repeatable): table-2.2, "
                                                       "amnist-transfer, table-3.1, table-3.2, fig-3.10, fig-3.14."),
