@@ -35,9 +35,9 @@ class Run:
 
     @property
     def frame(self) -> str:
-        """"digit" when trained on digits pasted onto backgrounds with targets in the digit's own
-        frame (its movements are in a digit image's pixels, wherever the digit is); else "image"
-        (its movements are in the pixels of its input)."""
+        """The frame of the run's movements: "digit" when trained on digits pasted onto backgrounds
+        with targets in the digit's own frame (a digit image's pixels, wherever the digit is), else
+        "image" (the pixels of its input)."""
         recorded = self.config.get("samples", {}).get("frame")
         if recorded is not None:
             return recorded
