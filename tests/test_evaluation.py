@@ -109,17 +109,21 @@ def test_background_runs_write_in_the_digit_frame(tmp_path):
     train(TrainConfig(data=str(data), model="cimednet-plus", epochs=1, threads=1), tmp_path / "run")
     run = load_run(tmp_path / "run")
     assert run.frame == "digit"
-    ev = evaluate(run, load_dataset(data), size=100)
+    dataset = load_dataset(data)
+    ev = evaluate(run, dataset, size=100)
     assert ev.frame == "digit" and ev.images.shape[1:] == (100, 100)
-    for i in range(4):
-        assert ((ev.targets[i] >= 0) & (ev.targets[i] < 40)).all()
+    for i, j in enumerate(ev.index[:4]):
+        assert np.allclose(ev.targets[i], dataset.trajectories[j] - dataset.digit_offsets[j])
         x, y = np.round(ev.drawn(i)[0]).astype(int).T
         assert ev.images[i][y, x].mean() > 0.5  # drawn on the pasted digit's ink
-        assert np.allclose(ev.in_digit_frame(ev.predicted)[i], ev.predicted[i])
     config = json.loads((tmp_path / "run" / "config.json").read_text())
     del config["options"]["target_frame"], config["samples"]["frame"]
     (tmp_path / "run" / "config.json").write_text(json.dumps(config))
-    assert load_run(tmp_path / "run").frame == "image"
+    old = evaluate(load_run(tmp_path / "run"), dataset, size=100)  # the same composites, image frame
+    assert old.frame == "image"
+    for i in range(4):
+        assert np.allclose(old.targets[i], ev.targets[i] + ev.offsets[i])
+        assert np.allclose(old.in_digit_frame(old.targets)[i], ev.targets[i])
 
 
 def test_statistics_agree_with_scipy():

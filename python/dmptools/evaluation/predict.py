@@ -69,11 +69,11 @@ def predict_images(run_dir: str | os.PathLike, images: Sequence[str | os.PathLik
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     results = []
+    digit = run.frame == "digit"
+    side = int(_settings(run).get("image_size", run.model.image_size)) if digit else sheet_size(run)
     for path, stem, x in zip(images, stems, inputs):
         params = run.predict(x[None])[0]
         t, y = trajectory(run.spec, params, duration)
-        digit = run.frame == "digit"
-        side = int(_settings(run).get("image_size", run.model.image_size)) if digit else sheet_size(run)
         frame = (f"pixels of a {side} x {side} digit image (the digit's own frame, wherever it is in the input)"
                  if digit else f"pixels of the {x.shape[1]} x {x.shape[0]} network input")
         buf = io.StringIO()

@@ -15,6 +15,7 @@ import torch
 from dmptools.digits.backgrounds import background_bank, composite
 from dmptools.digits.dataset import DigitDataset
 from dmptools.primitives import ALDMP, DMP
+from dmptools.training.config import TARGET_FRAMES
 
 
 @dataclass
@@ -65,7 +66,7 @@ class TrainingData:
 
     def __init__(self, data: DigitDataset, head: str, max_fit_error: float = 1.0, seed: int = 0,
                  frame: str = "digit"):
-        if frame not in ("digit", "image"):
+        if frame not in TARGET_FRAMES:
             raise ValueError(f"frame must be 'digit' or 'image', got {frame!r}")
         self.head, self.seed, self.frame = head, seed, frame
         self.spec = data.dmp_spec if head == "dmp" else data.aldmp_spec
