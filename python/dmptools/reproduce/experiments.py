@@ -7,6 +7,7 @@ dataset), so their definitions must agree; ``runner.order`` checks that they do.
 
 from __future__ import annotations
 
+import statistics
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,18 +25,18 @@ _CH3 = {"per_metre": 48, "ae_epochs": 500, "gpr": (10, 7), "rl": (15, 100), "aug
 SCALES: dict[str, dict] = {
     "test": {"per_digit": 12, "epochs": 2, "pretrain": 1, "patience": 60, "nets": ("cimednet",), "legible": False,
              "noise_per_digit": 3, "per_digit_0689": 10, "bg_per_digit": 6, "bg_per_digit_0689": 10, "bg_epochs": 2,
-             "cimednet_sizes": (60,), "eval_sizes": (60, 120), "transfer_per_digit": 20,
+             "cimednet_sizes": (60,), "eval_sizes": (60, 120), "transfer_per_digit": 20, "transfer_seeds": (0,),
              "per_metre": 4, "ae_epochs": 5, "gpr": (4, 3), "rl": (1, 3), "augment": (1, 3)},
     "demo": {"per_digit": 500, "epochs": 100, "pretrain": 50, "patience": 60, "nets": ("cimednet",), "legible": True,
              **_CH3},
     "reduced": {"per_digit": 1000, "epochs": 100, "pretrain": 50, "patience": 60, "nets": ("imednet", "cimednet"),
                 "legible": True, "amnist_column": True, "noise_per_digit": 300, "per_digit_0689": 1000,
                 "bg_per_digit": 500, "bg_per_digit_0689": 1000, "bg_epochs": 40, "cimednet_sizes": (60, 80),
-                "eval_sizes": SIZES, "transfer_per_digit": 2000, **_CH3},
+                "eval_sizes": SIZES, "transfer_per_digit": 2000, "transfer_seeds": (0, 1, 2, 3, 4), **_CH3},
     "full": {"per_digit": 2000, "epochs": 1000, "pretrain": 100, "patience": 60, "nets": ("imednet", "cimednet"),
              "legible": True, "amnist_column": True, "noise_per_digit": 300, "per_digit_0689": 5000,
              "bg_per_digit": 2000, "bg_per_digit_0689": 5000, "bg_epochs": 1000, "cimednet_sizes": (60, 80, 120),
-             "eval_sizes": SIZES, "transfer_per_digit": 2000, **_CH3},
+             "eval_sizes": SIZES, "transfer_per_digit": 2000, "transfer_seeds": (0, 1, 2, 3, 4), **_CH3},
 }
 PUBLIC_SCALES = ("demo", "reduced", "full")  # "test" is for the test suite only
 
@@ -206,21 +207,34 @@ def natural_steps(sc: dict, ctx: dict) -> list[Step]:
              _train(f"train-{net}-trajectory-natural", "natural", sc, net, "trajectory"),
              _evaluate("eval-amnist-natural", f"train-{net}-trajectory-natural", "@amnist/data.npz", sc)]
     for style in ("s-mnist", "natural"):
-        steps.append(Step(f"classifier-transfer-{style}", "classifier-transfer", {
-            "style": style, "amnist": str(ctx["amnist"]), "n_per_digit": sc["transfer_per_digit"], "seed": 0},
-            cost=0.5 * sc["transfer_per_digit"] / 200))
+        steps += [Step(f"classifier-transfer-{style}-{seed}", "classifier-transfer", {
+            "style": style, "amnist": str(ctx["amnist"]), "n_per_digit": sc["transfer_per_digit"], "seed": seed},
+            cost=0.5 * sc["transfer_per_digit"] / 200) for seed in sc["transfer_seeds"]]
     return steps
 
 
+def _percent(values: list[float]) -> str:
+    """Mean ± standard deviation in percent (the mean alone for one value)."""
+    m = 100 * statistics.fmean(values)
+    return f"{m:.1f} %" if len(values) == 1 else f"{m:.1f} ± {100 * statistics.stdev(values):.1f} %"
+
+
 def natural_report(res: dict, sc: dict, ctx: dict) -> Section:
-    c = {s: res[f"classifier-transfer-{s}"] for s in ("s-mnist", "natural")}
+    seeds = sc["transfer_seeds"]
+    c = {s: [res[f"classifier-transfer-{s}-{k}"] for k in seeds] for s in ("s-mnist", "natural")}
     lines = ["The digit classifier (2.4.2; 5 epochs, SGD lr 0.05, momentum 0.9) trained on "
-             f"{c['natural']['train_images']:,} generated digits of each family, read on the real a-MNIST 3s and 5s "
-             "(the digits a generator may be tuned on) and on generated s-MNIST test digits:", "",
+             f"{c['natural'][0]['train_images']:,} generated digits of each family, read on the real a-MNIST 3s and "
+             "5s (the digits a generator may be tuned on) and on generated s-MNIST test digits; "
+             + (f"mean ± standard deviation over seeds {', '.join(map(str, seeds))} (data and classifier):"
+                if len(seeds) > 1 else f"seed {seeds[0]}:"), "",
              "| trained on | a-MNIST 3 | a-MNIST 5 | a-MNIST 3 and 5 | s-MNIST test |", "|---|---|---|---|---|"]
-    for style, v in c.items():
-        lines.append(f"| {style} | {100 * v['amnist_3']:.1f} % | {100 * v['amnist_5']:.1f} % | "
-                     f"{100 * v['amnist_3_5']:.1f} % | {100 * v['smnist_test']:.1f} % |")
+    for style, runs in c.items():
+        lines.append(f"| {style} | " + " | ".join(_percent([v[k] for v in runs]) for k in
+                                                 ("amnist_3", "amnist_5", "amnist_3_5", "smnist_test")) + " |")
+    if len(seeds) > 1:
+        lines += ["", "a-MNIST 3 and 5 per seed: " + "; ".join(
+            f"{style} " + ", ".join(f"{100 * v['amnist_3_5']:.1f}" for v in runs) + " %" for style, runs in c.items())]
+    natural_35 = statistics.fmean(v["amnist_3_5"] for v in c["natural"])
     e = {"s-mnist": res["eval-amnist"], "natural": res["eval-amnist-natural"]}
     net = NET_TITLES[sc["nets"][-1]]
     lines += ["", f"{net} trained with the trajectory loss on each family, writing the held-out real a-MNIST digits "
@@ -231,10 +245,10 @@ def natural_report(res: dict, sc: dict, ctx: dict) -> Section:
         lines.append(f"| {style} | {_pm(o['mean'], o['std'])} | {_share(v.get('legibility'))} |")
     lines += ["", "Real images, the person's trajectory (blue) and the natural-trained prediction (red):", "",
               "![natural-trained on a-MNIST](steps/eval-amnist-natural/overlay.png)"]
-    held = (c["natural"]["amnist_3_5"] >= 0.95 and
+    held = (natural_35 >= 0.95 and
             e["natural"]["errors"]["overall"]["mean"] < e["s-mnist"]["errors"]["overall"]["mean"])
-    return Section("\n".join(lines), held, "natural-trained: >= 95 % of real 3s and 5s read correctly, and real "
-                   "digits written closer than s-MNIST-trained (issue 10's target)")
+    return Section("\n".join(lines), held, "natural-trained: >= 95 % of real 3s and 5s read correctly (mean over "
+                   "seeds), and real digits written closer than s-MNIST-trained (issue 10's target)")
 
 
 # Table 2.1: networks trained on noiseless s-MNIST with the parameter loss (2.35), tested on five
