@@ -50,7 +50,7 @@ PEN = {"width": (1.3, 2.8), "blur": (0.25, 0.55), "gain": (1.1, 1.5),
 # Writer traits: slant (x shift per unit of height, top to the right), width-to-height ratio,
 # baseline tilt (degrees), and the smooth deformation: amplitude (of the digit's height), number
 # of waves, wavenumber (per digit height). Tuned on a-MNIST's 3s and 5s only (docs/datasets.md).
-TRAITS = {"slant": (-0.1, 0.5), "aspect": (0.65, 1.3), "tilt": (-10.0, 10.0), "deform": 0.15, "waves": 5,
+TRAITS = {"slant": (-0.2, 0.45), "aspect": (0.65, 1.3), "tilt": (-10.0, 10.0), "deform": 0.15, "waves": 5,
           "wavenumber": 2.0}
 
 
@@ -103,9 +103,9 @@ def natural_pieces(digit: int, form: str, rng: np.random.Generator) -> list[tupl
         dx, dy, over = u(0.4, 0.6), u(0.5, 0.65), u(0.1, 0.25)
         return [("line", (-dx, dy)), ("line", (dx + over, u(-0.03, 0.03))), ("line", (-over, -dy)),
                 ("line", (-u(0.0, 0.1), 1.0))]
-    if digit == 5:  # the bar leftwards, a short stem down, a clockwise bowl
+    if digit == 5:  # the bar leftwards, a short, nearly upright stem down, a clockwise bowl
         bowl_sweep = u(225.0, 280.0) if form == "round" else u(180.0, 225.0)
-        return [("line", (-u(0.35, 0.7), u(-0.08, 0.06))), ("line", (-u(0.04, 0.2), u(0.22, 0.42))),
+        return [("line", (-u(0.35, 0.7), u(-0.08, 0.06))), ("line", (-u(0.0, 0.1), u(0.28, 0.45))),
                 ("arc", u(0.18, 0.32), u(0.16, 0.27), u(-165.0, -115.0), bowl_sweep)]
     if digit == 6:
         loop = -u(330.0, 360.0) if form == "closed" else -u(260.0, 310.0)
@@ -142,7 +142,7 @@ def natural_pieces(digit: int, form: str, rng: np.random.Generator) -> list[tupl
 
 def writer_transform(path: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Slant (top to the right for positive), width-to-height ratio and baseline tilt of one writer."""
-    slant = rng.uniform(*TRAITS["slant"])  # MNIST writers mostly lean right
+    slant = rng.uniform(*TRAITS["slant"])  # MNIST writers mostly lean right, some write upright
     aspect = rng.uniform(*TRAITS["aspect"])
     tilt = np.deg2rad(rng.uniform(*TRAITS["tilt"]))
     c = path.mean(0)
