@@ -15,7 +15,7 @@ import numpy as np
 
 from dmptools.digits.amnist import TRAIN_DIGITS, read_images, source_image
 from dmptools.digits.generate import DigitSettings, generate_digits
-from dmptools.nets.classifier import accuracy, train_classifier
+from dmptools.nets.classifier import predict, train_classifier
 
 PROTOCOL = {"n_per_digit": 2000, "epochs": 5, "lr": 0.05, "momentum": 0.9}  # 14,000 training images
 
@@ -39,9 +39,14 @@ def classifier_transfer(style: str, amnist: str | os.PathLike, seed: int = 0,
     real, real_labels = amnist_train_digit_images(amnist, image_size)
     smnist = generate_digits(DigitSettings(n_per_digit=200, image_size=image_size, seed=seed + 1))
     t = smnist.indices("test")
+    real_pred, sm_pred, sm_labels = predict(clf, real), predict(clf, smnist.images[t]), smnist.labels[t]
     out = {"style": style, "seed": seed, "train_images": int(len(idx)),
-           "amnist_3_5": accuracy(clf, real, real_labels),
-           "smnist_test": accuracy(clf, smnist.images[t], smnist.labels[t])}
+           "amnist_3_5": float((real_pred == real_labels).mean()),
+           "smnist_test": float((sm_pred == sm_labels).mean())}
     for d in TRAIN_DIGITS:
-        out[f"amnist_{d}"] = accuracy(clf, real[real_labels == d], real_labels[real_labels == d])
+        out[f"amnist_{d}"] = float((real_pred[real_labels == d] == d).mean())
+    # what each real digit and each s-MNIST digit was read as (counts over 0..9): where tuning looks
+    out["amnist_read_as"] = {str(d): np.bincount(real_pred[real_labels == d], minlength=10).tolist()
+                             for d in TRAIN_DIGITS}
+    out["smnist_read_as"] = {str(d): np.bincount(sm_pred[sm_labels == d], minlength=10).tolist() for d in range(10)}
     return out

@@ -101,15 +101,20 @@ def train_classifier(images: np.ndarray, labels: np.ndarray, epochs: int = 10, b
 
 
 @torch.no_grad()
-def accuracy(model: nn.Module, images: np.ndarray, labels: np.ndarray, batch_size: int = 512) -> float:
-    """Fraction of images (B, H, W) whose most probable class equals labels (B,); eval mode."""
-    x, y = _check(images, labels)
-    if len(y) == 0:
-        raise ValueError("accuracy of an empty set")
+def predict(model: nn.Module, images: np.ndarray, batch_size: int = 512) -> np.ndarray:
+    """The most probable digit (B,) int64 of each image (B, H, W); eval mode."""
+    x, _ = _check(images, np.zeros(len(images), np.int64))
     was_training = model.training
     model.eval()
     device = next(model.parameters()).device
-    correct = sum((model(xb.to(device)).argmax(1).cpu() == yb).sum().item()
-                  for xb, yb in zip(x.split(batch_size), y.split(batch_size)))
+    out = [model(xb.to(device)).argmax(1).cpu() for xb in x.split(batch_size)]
     model.train(was_training)
-    return correct / len(y)
+    return torch.cat(out).numpy() if out else np.zeros(0, np.int64)
+
+
+def accuracy(model: nn.Module, images: np.ndarray, labels: np.ndarray, batch_size: int = 512) -> float:
+    """Fraction of images (B, H, W) whose most probable class equals labels (B,); eval mode."""
+    _, y = _check(images, labels)
+    if len(y) == 0:
+        raise ValueError("accuracy of an empty set")
+    return float((predict(model, images, batch_size) == y.numpy()).mean())

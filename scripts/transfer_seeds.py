@@ -1,0 +1,63 @@
+"""The classifier transfer of docs/datasets.md over many seeds, for tuning the natural family:
+
+    python scripts/transfer_seeds.py ../shared/data/amnist --seeds 0-9 [--jobs 2] [--style natural]
+        [--override '{"traits": {"slant": [-0.2, 0.45]}, "forms": {"5": {"round": 0.6, "flat": 0.4}}}']
+
+Runs ``classifier_transfer`` (the issue's protocol: 2,000 digits per class, 5 epochs) once per seed,
+one thread per process, and prints each seed's share of the real a-MNIST 3s and 5s read correctly,
+what they were read as, the s-MNIST digits per class, and the mean ± sd over the seeds.
+``--override`` replaces entries of ``natural.TRAITS``, ``natural.PEN`` or ``natural.FORMS`` (keys
+"traits", "pen", "forms") in the worker processes. One five-epoch classifier varies by 1-3 points
+between seeds: compare candidates on the same ten seeds and confirm on fresh ones. Only digits 3
+and 5 of a-MNIST are read; never tune on the other eight.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+from concurrent.futures import ProcessPoolExecutor
+
+
+def _one(args: tuple[str, str, int, dict]) -> dict:
+    amnist, style, seed, override = args
+    import torch
+
+    from dmptools.digits import natural
+    from dmptools.evaluation.transfer import classifier_transfer
+
+    torch.set_num_threads(1)
+    for key, table in (("traits", natural.TRAITS), ("pen", natural.PEN)):
+        table.update({k: tuple(v) if isinstance(v, list) else v for k, v in override.get(key, {}).items()})
+    natural.FORMS.update({int(d): forms for d, forms in override.get("forms", {}).items()})
+    return classifier_transfer(style, amnist, seed=seed)
+
+
+def _seeds(text: str) -> list[int]:
+    lo, _, hi = text.partition("-")
+    return list(range(int(lo), int(hi or lo) + 1))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("amnist", help="the a-MNIST folder")
+    ap.add_argument("--seeds", type=_seeds, default=_seeds("0-9"), help="a seed or a range, e.g. 10-14")
+    ap.add_argument("--style", default="natural")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--override", type=json.loads, default={})
+    a = ap.parse_args()
+    with ProcessPoolExecutor(a.jobs) as pool:
+        runs = list(pool.map(_one, [(a.amnist, a.style, s, a.override) for s in a.seeds]))
+    for r in runs:
+        print(f"seed {r['seed']}: a-MNIST 3 and 5 {100 * r['amnist_3_5']:.1f} %, read as "
+              f"{r['amnist_read_as']}; s-MNIST {100 * r['smnist_test']:.1f} %, per digit "
+              + " ".join(f"{d}:{100 * c[int(d)] / max(sum(c), 1):.0f}" for d, c in r["smnist_read_as"].items()))
+    for key in ("amnist_3", "amnist_5", "amnist_3_5", "smnist_test"):
+        v = [100 * r[key] for r in runs]
+        sd = f" ± {statistics.stdev(v):.1f}" if len(v) > 1 else ""
+        print(f"{key}: {statistics.fmean(v):.1f}{sd} % over seeds {a.seeds[0]}-{a.seeds[-1]}")
+
+
+if __name__ == "__main__":
+    main()
