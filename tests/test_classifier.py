@@ -7,6 +7,7 @@ import torch
 
 from dmptools.digits import DigitSettings, generate_digits
 from dmptools.nets import DigitClassifier, accuracy, train_classifier
+from dmptools.nets.classifier import predict
 
 
 @pytest.fixture(autouse=True)
@@ -56,6 +57,13 @@ def test_classifies_held_out_digits(digits):
     assert not model.training
     acc = accuracy(model, digits.images[held_out], digits.labels[held_out])
     assert acc >= 0.95, f"held-out accuracy {acc:.3f}"
+    # predict: the argmax of each image whatever the batching, and what accuracy counts
+    with torch.no_grad():
+        expected = model(torch.as_tensor(digits.images[held_out][:40])).argmax(1).numpy()
+    model.train()
+    assert (predict(model, digits.images[held_out][:40], batch_size=7) == expected).all() and model.training
+    assert acc == (predict(model, digits.images[held_out]) == digits.labels[held_out]).mean()
+    assert predict(model, digits.images[:0]).shape == (0,)
 
 
 def test_rejects_bad_input(digits):
@@ -65,3 +73,5 @@ def test_rejects_bad_input(digits):
         train_classifier(digits.images[:10, 0], digits.labels[:10], epochs=1)
     with pytest.raises(ValueError):
         train_classifier(digits.images[:10], digits.labels[:10] + 10, epochs=1)
+    with pytest.raises(ValueError, match="expected images"):
+        predict(DigitClassifier(), digits.images[0])

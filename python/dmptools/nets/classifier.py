@@ -60,11 +60,13 @@ class DigitClassifier(nn.Module):
         return self.head(self.features(x))
 
 
-def _check(images: np.ndarray, labels: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
-    images, labels = np.asarray(images), np.asarray(labels)
-    if images.ndim != 3 or labels.shape != images.shape[:1]:
-        raise ValueError(f"expected images (B, H, W) and labels (B,), got {images.shape} and {labels.shape}")
-    return torch.as_tensor(images, dtype=torch.float32), torch.as_tensor(labels, dtype=torch.int64)
+def _check(images: np.ndarray, labels: np.ndarray | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
+    images = np.asarray(images)
+    shape = None if labels is None else np.asarray(labels).shape
+    if images.ndim != 3 or shape not in (None, images.shape[:1]):
+        raise ValueError(f"expected images (B, H, W) and labels (B,), got {images.shape} and {shape}")
+    return (torch.as_tensor(images, dtype=torch.float32),
+            None if labels is None else torch.as_tensor(np.asarray(labels), dtype=torch.int64))
 
 
 def train_classifier(images: np.ndarray, labels: np.ndarray, epochs: int = 10, batch_size: int = 64,
@@ -103,13 +105,13 @@ def train_classifier(images: np.ndarray, labels: np.ndarray, epochs: int = 10, b
 @torch.no_grad()
 def predict(model: nn.Module, images: np.ndarray, batch_size: int = 512) -> np.ndarray:
     """The most probable digit (B,) int64 of each image (B, H, W); eval mode."""
-    x, _ = _check(images, np.zeros(len(images), np.int64))
+    x, _ = _check(images)
     was_training = model.training
     model.eval()
     device = next(model.parameters()).device
     out = [model(xb.to(device)).argmax(1).cpu() for xb in x.split(batch_size)]
     model.train(was_training)
-    return torch.cat(out).numpy() if out else np.zeros(0, np.int64)
+    return torch.cat(out).numpy() if out else np.zeros(0, np.int64)  # no batches for no images
 
 
 def accuracy(model: nn.Module, images: np.ndarray, labels: np.ndarray, batch_size: int = 512) -> float:
