@@ -61,14 +61,23 @@ def test_trajectories_lie_on_the_ink(data):
     assert ink.min() > 0.6 and np.median(ink) > 0.85
 
 
-def test_images_are_normalised_like_mnist(data):
+def test_images_are_normalised_like_mnist(data, monkeypatch):
     box = []
     for img in data.images:
         ys, xs = np.nonzero(img > 0.5)
         box.append(max(np.ptp(xs), np.ptp(ys)) + 1)
     assert abs(np.median(box) - 20 / 28 * 40) < 1.5  # the digit's box fills 20 / 28 of the image
-    shift = np.array([np.linalg.norm(centre_of_mass_shift(img)) for img in data.images])
-    assert np.median(shift) < 0.8 and shift.max() < 2.5  # centred by centre of mass
+    # centred by centre of mass, give or take a random shift of up to PEN["shift"] px (of 28) per axis
+    shift = np.array([centre_of_mass_shift(img) for img in data.images])
+    reach = N.PEN["shift"] * 40 / 28
+    assert np.abs(shift).max() < reach + 1.5 and np.abs(shift).mean() > reach / 4
+    border = np.concatenate([data.images[:, [0, -1]].reshape(len(data), -1),
+                             data.images[:, :, [0, -1]].reshape(len(data), -1)], 1)
+    assert border.max() < 0.15  # shifted, but never cut off by the image's edge
+    monkeypatch.setitem(N.PEN, "shift", 0.0)
+    centred = generate_digits(DigitSettings(style="natural", n_per_digit=5, seed=3))
+    shift = np.array([np.linalg.norm(centre_of_mass_shift(img)) for img in centred.images])
+    assert np.median(shift) < 0.8 and shift.max() < 2.5
 
 
 def test_the_pen_starts_and_ends_at_rest_and_slows_in_curves(data):

@@ -121,15 +121,17 @@ def _sample(settings: DigitSettings, label: int, index: int):
 
 def _natural_sample(s: DigitSettings, label: int, shape_rng, pen_rng, ink: float, paper: float):
     """The ``natural`` family's path (in pixels) and image, made the way MNIST's are: drawn with a
-    pen of MNIST's width into 28 x 28 (box 20 x 20, centre of mass at the centre), then brought to
-    the image size with bilinear interpolation, as ``gen-data amnist`` brings the real digits. The
-    pen has its own generator, so every variant of a seed draws the same trajectories."""
+    pen of MNIST's width into 28 x 28 (box 20 x 20, centre of mass at the centre give or take
+    ``PEN["shift"]``), then brought to the image size with bilinear interpolation, as ``gen-data
+    amnist`` brings the real digits. The pen has its own generator, so every variant of a seed
+    draws the same trajectories."""
     src = N.MNIST_SIZE
     fine = pen_rng.random() < N.PEN["fine_share"]
     width = pen_rng.uniform(*N.PEN["fine_width" if fine else "width"])
     blur, gain = pen_rng.uniform(*N.PEN["blur"]), pen_rng.uniform(*N.PEN["gain"])
     box = pen_rng.uniform(*N.PEN["fine_box"]) if fine else 1.0
     path = N.mnist_frame(N.natural_path(label, shape_rng)[0], src, width, box)
+    path = N.place(path, src, width, pen_rng.uniform(-N.PEN["shift"], N.PEN["shift"], 2))  # not always exactly centred
     img = np.clip(gain * R.render(path, src, width, blur), 0.0, 1.0)
     if s.image_size != src:
         img = cv2.resize(img, (s.image_size, s.image_size), interpolation=cv2.INTER_LINEAR)

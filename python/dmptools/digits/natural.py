@@ -12,8 +12,9 @@ curves of fixed height, the quintic pen schedule. This family adds what real wri
   of the whole path;
 * **style**: MNIST's pen (1.3-2.8 px at 28 px, a saturated core with anti-aliased edges) and MNIST's
   normalisation: drawn into 28 x 28 with the digit's bounding box scaled to 20 x 20 and its centre
-  of mass at the centre (that of the pen path; the rendered ink's is within about half a pixel),
-  then resized to the image size bilinearly, as the a-MNIST import resizes the real digits;
+  of mass at the centre (that of the pen path; the rendered ink's is within about half a pixel)
+  give or take a random shift of up to ``PEN["shift"]`` px (never over the edge), then resized to
+  the image size bilinearly, as the a-MNIST import resizes the real digits;
 * **timing**: the pen slows down in curves by the two-thirds power law (speed proportional to
   curvature^(-1/3)) and starts and ends at rest (the quintic schedule applied to the curvature-
   warped arc length).
@@ -46,7 +47,11 @@ MNIST_BOX = 20 / 28  # MNIST: the digit's bounding box scaled to 20 px of the 28
 # The pen, in px of the 28 px image: stroke width, Gaussian blur, and a gain that saturates the core
 PEN = {"width": (1.3, 2.8), "blur": (0.25, 0.55), "gain": (1.1, 1.5),
        # a share of writers with a fine pen who write smaller (s-MNIST's look is among them)
-       "fine_share": 0.25, "fine_width": (0.8, 1.4), "fine_box": (0.75, 1.0)}
+       "fine_share": 0.25, "fine_width": (0.8, 1.4), "fine_box": (0.75, 1.0),
+       # the centre of mass placed up to this far (px, in x and in y) from the image centre: MNIST
+       # centres exactly, but a classifier that has seen only exact centring reads position as
+       # shape (it read s-MNIST's 7s, bounding-box centred with their bar high, as 2s)
+       "shift": 2.5}
 # Writer traits: slant (x shift per unit of height, top to the right), width-to-height ratio,
 # baseline tilt (degrees), and the smooth deformation: amplitude (of the digit's height), number
 # of waves, wavenumber (per digit height). Tuned on a-MNIST's 3s and 5s only (docs/datasets.md).
@@ -190,6 +195,16 @@ def mnist_frame(path: np.ndarray, image_size: int, width: float, box_scale: floa
     mid = (path[1:] + path[:-1]) / 2
     centroid = (mid * step[:, None]).sum(0) / max(step.sum(), 1e-12)
     return (path - centroid) * scale + (image_size - 1) / 2
+
+
+def place(path: np.ndarray, image_size: int, width: float, offset: np.ndarray) -> np.ndarray:
+    """The framed path moved by ``offset`` (px), then moved back inside the image where the shift,
+    or MNIST's centring of a lopsided digit, took its ink (``width`` px of pen and the blurred rim)
+    over the edge (the outermost pixels stay blank): a digit is never cut off."""
+    path = path + offset
+    rim = width / 2 + 1.0
+    lo, hi = path.min(0) - rim, path.max(0) + rim
+    return path + np.maximum(0.5 - lo, 0.0) - np.maximum(hi - (image_size - 1.5), 0.0)
 
 
 def power_law_arc(path: np.ndarray, beta: float = 1 / 3, floor: float = 0.05
