@@ -175,18 +175,19 @@ def test_a_physical_loss_trains_at_least_half_of_every_run(scale):
 
 def test_the_natural_transfer_target_is_judged_on_the_mean_over_seeds():
     """One five-epoch classifier varies by about two points between seeds: the report gives mean and
-    spread over the scale's seeds, and the 95 % target holds on the mean, not on seed 0."""
+    spread over the scale's seeds, and the 95 % targets (real 3s and 5s, generated s-MNIST digits)
+    hold on the mean, not on seed 0."""
     from dmptools.reproduce.experiments import SCALES, natural_report
 
     sc = SCALES["reduced"]
 
-    def results(natural_35: list[float]) -> dict:
+    def results(natural_35: list[float], smnist: float = 0.98) -> dict:
         res = {"eval-amnist": {"errors": {"overall": {"mean": 4.0, "std": 2.5, "n": 10}}},
                "eval-amnist-natural": {"errors": {"overall": {"mean": 2.9, "std": 2.6, "n": 10}}}}
         for style, accs in (("s-mnist", [0.5] * len(natural_35)), ("natural", natural_35)):
             for seed, a in zip(sc["transfer_seeds"], accs, strict=True):
                 res[f"classifier-transfer-{style}-{seed}"] = {
-                    "train_images": 14000, "amnist_3": a, "amnist_5": a, "amnist_3_5": a, "smnist_test": 0.8}
+                    "train_images": 14000, "amnist_3": a, "amnist_5": a, "amnist_3_5": a, "smnist_test": smnist}
         return res
 
     above = natural_report(results([0.927, 0.970, 0.963, 0.942, 0.961]), sc, {})
@@ -194,3 +195,5 @@ def test_the_natural_transfer_target_is_judged_on_the_mean_over_seeds():
     natural_row = next(r for t in tables(above.markdown) for r in t if r[0] == "natural")
     assert natural_row[3] == "95.3 ± 1.8 %" and "natural 92.7, 97.0, 96.3, 94.2, 96.1 %" in above.markdown
     assert natural_report(results([0.96, 0.94, 0.94, 0.94, 0.94]), sc, {}).held is False
+    # the natural family must still read the s-MNIST family's digits
+    assert natural_report(results([0.927, 0.970, 0.963, 0.942, 0.961], smnist=0.81), sc, {}).held is False

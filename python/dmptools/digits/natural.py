@@ -33,7 +33,7 @@ FORMS: dict[int, dict[str, float]] = {
     0: {"closed": 0.7, "overlapping": 0.2, "open": 0.1},
     1: {"stem": 0.45, "flag": 0.4, "flag-base": 0.15},
     2: {"plain": 0.7, "loop": 0.3},
-    3: {"round": 0.75, "flat-top": 0.25},
+    3: {"round": 0.9, "flat-top": 0.1},  # few real 3s have a flat top, and a bent one reads as a 5
     4: {"open": 0.6, "closed": 0.4},
     5: {"round": 0.7, "flat": 0.3},
     6: {"closed": 0.7, "open": 0.3},

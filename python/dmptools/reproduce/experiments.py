@@ -245,10 +245,12 @@ def natural_report(res: dict, sc: dict, ctx: dict) -> Section:
         lines.append(f"| {style} | {_pm(o['mean'], o['std'])} | {_share(v.get('legibility'))} |")
     lines += ["", "Real images, the person's trajectory (blue) and the natural-trained prediction (red):", "",
               "![natural-trained on a-MNIST](steps/eval-amnist-natural/overlay.png)"]
-    held = (natural_35 >= 0.95 and
+    natural_smnist = statistics.fmean(v["smnist_test"] for v in c["natural"])  # it contains the old shapes
+    held = (natural_35 >= 0.95 and natural_smnist >= 0.95 and
             e["natural"]["errors"]["overall"]["mean"] < e["s-mnist"]["errors"]["overall"]["mean"])
-    return Section("\n".join(lines), held, "natural-trained: >= 95 % of real 3s and 5s read correctly (mean over "
-                   "seeds), and real digits written closer than s-MNIST-trained (issue 10's target)")
+    return Section("\n".join(lines), held, "natural-trained: >= 95 % of real 3s and 5s and of generated s-MNIST "
+                   "digits read correctly (means over seeds), and real digits written closer than s-MNIST-trained "
+                   "(issue 10's targets)")
 
 
 # Table 2.1: networks trained on noiseless s-MNIST with the parameter loss (2.35), tested on five
