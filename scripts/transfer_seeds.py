@@ -1,7 +1,8 @@
 """The classifier transfer of docs/datasets.md over many seeds, for tuning the natural family:
 
-    python scripts/transfer_seeds.py ../shared/data/amnist --seeds 0-9 [--jobs 2] [--style natural]
-        [--override '{"traits": {"slant": [-0.2, 0.45]}, "forms": {"5": {"round": 0.6, "flat": 0.4}}}']
+    python scripts/transfer_seeds.py ../shared/data/amnist --seeds 0-9 [--jobs 2] [--threads 1]
+        [--style natural] [--override '{"traits": {"slant": [-0.2, 0.45]}, "forms": {"3": {"round": 0.75,
+        "flat-top": 0.25}}}']
 
 Runs ``classifier_transfer`` (the issue's protocol: 2,000 digits per class, 5 epochs) once per seed,
 one thread per process, and prints each seed's share of the real a-MNIST 3s and 5s read correctly,
@@ -20,17 +21,23 @@ import statistics
 from concurrent.futures import ProcessPoolExecutor
 
 
-def _one(args: tuple[str, str, int, dict]) -> dict:
-    amnist, style, seed, override = args
-    import torch
-
+def apply_override(override: dict) -> None:
+    """Replaces entries of natural.TRAITS, natural.PEN and natural.FORMS in this process."""
     from dmptools.digits import natural
-    from dmptools.evaluation.transfer import classifier_transfer
 
-    torch.set_num_threads(1)
     for key, table in (("traits", natural.TRAITS), ("pen", natural.PEN)):
         table.update({k: tuple(v) if isinstance(v, list) else v for k, v in override.get(key, {}).items()})
     natural.FORMS.update({int(d): forms for d, forms in override.get("forms", {}).items()})
+
+
+def _one(args: tuple[str, str, int, dict, int]) -> dict:
+    amnist, style, seed, override, threads = args
+    import torch
+
+    from dmptools.evaluation.transfer import classifier_transfer
+
+    torch.set_num_threads(threads)
+    apply_override(override)
     return classifier_transfer(style, amnist, seed=seed)
 
 
@@ -46,9 +53,11 @@ def main() -> None:
     ap.add_argument("--style", default="natural")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--override", type=json.loads, default={})
+    ap.add_argument("--threads", type=int, default=1, help="torch threads per classifier (the order of "
+                    "floating-point sums, so the trained classifier, depends on it)")
     a = ap.parse_args()
     with ProcessPoolExecutor(a.jobs) as pool:
-        runs = list(pool.map(_one, [(a.amnist, a.style, s, a.override) for s in a.seeds]))
+        runs = list(pool.map(_one, [(a.amnist, a.style, s, a.override, a.threads) for s in a.seeds]))
     for r in runs:
         print(f"seed {r['seed']}: a-MNIST 3 and 5 {100 * r['amnist_3_5']:.1f} %, read as "
               f"{r['amnist_read_as']}; s-MNIST {100 * r['smnist_test']:.1f} %, per digit "

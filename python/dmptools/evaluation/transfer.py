@@ -15,7 +15,7 @@ import numpy as np
 
 from dmptools.digits.amnist import TRAIN_DIGITS, read_images, source_image
 from dmptools.digits.generate import DigitSettings, generate_digits
-from dmptools.nets.classifier import predict, train_classifier
+from dmptools.nets.classifier import DigitClassifier, predict, train_classifier
 
 PROTOCOL = {"n_per_digit": 2000, "epochs": 5, "lr": 0.05, "momentum": 0.9}  # 14,000 training images
 
@@ -28,19 +28,27 @@ def amnist_train_digit_images(source: str | os.PathLike, image_size: int = 40) -
     return x, labels[keep].astype(np.int64)
 
 
-def classifier_transfer(style: str, amnist: str | os.PathLike, seed: int = 0,
-                        n_per_digit: int = PROTOCOL["n_per_digit"], image_size: int = 40) -> dict:
-    """Trains the classifier on the train split of generated ``style`` digits and returns its
-    accuracy on the real a-MNIST 3s and 5s and on generated s-MNIST test digits."""
+def protocol_classifier(style: str, seed: int = 0, n_per_digit: int = PROTOCOL["n_per_digit"],
+                        image_size: int = 40) -> tuple[DigitClassifier, int]:
+    """The classifier trained by PROTOCOL on the train split of generated ``style`` digits, and the
+    number of training images."""
     train = generate_digits(DigitSettings(style=style, n_per_digit=n_per_digit, image_size=image_size, seed=seed))
     idx = train.indices("train")
     clf = train_classifier(train.images[idx], train.labels[idx], epochs=PROTOCOL["epochs"], lr=PROTOCOL["lr"],
                            momentum=PROTOCOL["momentum"], seed=seed)
+    return clf, len(idx)
+
+
+def classifier_transfer(style: str, amnist: str | os.PathLike, seed: int = 0,
+                        n_per_digit: int = PROTOCOL["n_per_digit"], image_size: int = 40) -> dict:
+    """Trains the classifier on the train split of generated ``style`` digits and returns its
+    accuracy on the real a-MNIST 3s and 5s and on generated s-MNIST test digits."""
+    clf, n_train = protocol_classifier(style, seed, n_per_digit, image_size)
     real, real_labels = amnist_train_digit_images(amnist, image_size)
     smnist = generate_digits(DigitSettings(n_per_digit=200, image_size=image_size, seed=seed + 1))
     t = smnist.indices("test")
     real_pred, sm_pred, sm_labels = predict(clf, real), predict(clf, smnist.images[t]), smnist.labels[t]
-    out = {"style": style, "seed": seed, "train_images": int(len(idx)),
+    out = {"style": style, "seed": seed, "train_images": n_train,
            "amnist_3_5": float((real_pred == real_labels).mean()),
            "smnist_test": float((sm_pred == sm_labels).mean())}
     for d in TRAIN_DIGITS:

@@ -216,7 +216,7 @@ def natural_steps(sc: dict, ctx: dict) -> list[Step]:
 def _percent(values: list[float]) -> str:
     """Mean ± standard deviation in percent (the mean alone for one value)."""
     m = 100 * statistics.fmean(values)
-    return f"{m:.1f} %" if len(values) == 1 else f"{m:.1f} ± {100 * statistics.stdev(values):.1f} %"
+    return f"{m:.1f} %" if len(values) == 1 else f"{_pm(m, 100 * statistics.stdev(values), 1)} %"
 
 
 def natural_report(res: dict, sc: dict, ctx: dict) -> Section:
