@@ -27,10 +27,12 @@ def along(img, traj):
 
 def test_held_out_digits_are_test_only_and_never_augmented(amnist):
     test = amnist.split == 2
-    assert set(np.unique(amnist.labels[test])) == {0, 1, 2, 4, 6, 7, 8, 9}
-    assert test.sum() == 4160  # every held-out image exactly once
-    assert set(np.unique(amnist.labels[~test])) == {3, 5}
-    assert (~test).sum() == 3 * 1044 and set(np.unique(amnist.split[~test])) == {0, 1}
+    held_out = ~np.isin(amnist.labels, (3, 5))
+    assert np.all(test[held_out]) and held_out.sum() == 4160  # every held-out image exactly once, in test
+    # the test share of the 3s and 5s: 15 % of their images, originals only
+    n35 = int((test & ~held_out).sum())
+    assert abs(n35 - 0.15 * 1044) <= 2
+    assert (~test).sum() == 3 * (1044 - n35) and set(np.unique(amnist.split[~test])) == {0, 1}
 
 
 def test_augmented_copies_stay_in_the_split_of_their_source(amnist):
@@ -38,6 +40,11 @@ def test_augmented_copies_stay_in_the_split_of_their_source(amnist):
     # copies of one source are consecutive: original then its affine copies
     codes = amnist.split[train35].reshape(-1, 3)
     assert np.all(codes == codes[:, :1])
+    # a test 3 or 5 is not one of the training images, moved
+    test35 = np.flatnonzero((amnist.split == 2) & np.isin(amnist.labels, (3, 5)))
+    train_images = amnist.images[train35[::3]].reshape(len(train35) // 3, -1)
+    for j in test35[:20]:
+        assert np.abs(train_images - amnist.images[j].reshape(-1)).max(1).min() > 0.1
 
 
 def test_trajectories_follow_the_ink_after_resizing_and_augmentation(amnist):
@@ -104,5 +111,5 @@ def test_the_dissertations_a_mnist_has_its_own_test_share():
     assert np.all(codes == codes[:, :1])
     share = np.bincount(codes[:, 0], minlength=3) / len(codes)
     assert np.allclose(share, (0.7, 0.15, 0.15), atol=0.02)
-    with pytest.raises(ValueError, match="needs train_digits_only"):
-        import_amnist(SOURCE, split_fractions=(0.7, 0.15, 0.15))
+    with pytest.raises(ValueError, match="2 or 3 non-negative shares"):
+        import_amnist(SOURCE, split_fractions=(0.7, 0.4))

@@ -18,6 +18,7 @@ from dmptools.digits.backgrounds import background_bank
 from dmptools.evaluation import (EvaluationError, anova_tukey, compare_runs, dtw_distance, evaluate, evaluate_run,
                                  resample_arc_length, summarize, t_test)
 from dmptools.evaluation import legibility
+from dmptools.evaluation.evaluate import predicted_paths, rollout_samples
 from dmptools.evaluation.images import ImageError, find_sheet, ink_on_dark, network_input, read_grey
 from dmptools.evaluation.predict import predict_images
 from dmptools.training import TrainConfig, load_run, train
@@ -25,12 +26,12 @@ from dmptools.training import TrainConfig, load_run, train
 
 @pytest.fixture(scope="module")
 def small_classifier():
-    """A quicker legibility classifier for the tests (its own accuracy is tested below)."""
-    saved = dict(legibility.CLASSIFIER)
-    legibility.CLASSIFIER.update(n_per_digit=100, epochs=10)
+    """A quicker legibility judge for the tests (the real one is tested in test_legibility.py)."""
+    saved = dict(legibility.JUDGE)
+    legibility.JUDGE.update(n_per_digit=60, epochs=6)
     yield
-    legibility.CLASSIFIER.clear()
-    legibility.CLASSIFIER.update(saved)
+    legibility.JUDGE.clear()
+    legibility.JUDGE.update(saved)
 
 
 @pytest.fixture(scope="module")
@@ -72,7 +73,7 @@ def test_evaluate_run_writes_the_report(runs, small_classifier):
     run = load_run(r["a"])
     j = int(test[0])
     params = run.predict(data.images[j : j + 1])
-    y = run.spec.rollout(params, len(data.trajectories[j]))[0]
+    y = run.spec.rollout(params, int(rollout_samples(run.spec, params)[0]))[0]  # its whole movement
     direct = dtw_distance(resample_arc_length(y), resample_arc_length(data.trajectories[j]))
     assert errors[0] == pytest.approx(direct, rel=1e-5)
     assert summary["out"] == str(out)
@@ -160,14 +161,6 @@ def test_compare_two_and_three_runs(runs, tmp_path):
     assert json.loads((tmp_path / "three" / "compare.json").read_text())["test"]["df_between"] == 2
     with pytest.raises(EvaluationError, match="at least two"):
         compare_runs([r["a"]], data_path, out=tmp_path / "one")
-
-
-def test_legibility_classifier_reads_clean_digits():
-    """With its real settings, the classifier reads the test trajectories of s-MNIST as their digits."""
-    clf = legibility.clean_classifier(40)
-    data = generate_digits(DigitSettings(n_per_digit=20, seed=77))
-    read = legibility.read_as(clf, data.trajectories, 40)
-    assert (read == data.labels).mean() > 0.95
 
 
 def test_bad_inputs_give_clear_errors(runs, tmp_path, small_classifier):
@@ -309,19 +302,22 @@ def test_image_conversion():
 
 
 def test_a_predicted_dmp_is_drawn_over_its_own_duration():
-    """A network trained on 3 s writing and shown a 0.8 s human trajectory still writes its whole
-    movement: the rollout follows the predicted tau, not the test trajectory's length."""
+    """A network trained on 3 s writing and shown a 0.3 s human trajectory still writes its whole
+    movement: the rollout follows the predicted tau alone, never the test trajectory's length."""
     from types import SimpleNamespace
-
-    from dmptools.evaluation.evaluate import predicted_paths
 
     spec = DMP()
     t = np.linspace(0, 1, 301)[:, None]
     demo = np.hstack([5 + 30 * t, 5 + 10 * np.sin(3 * t)])
     p = spec.fit(demo[None])[0]
-    short, slow = p.copy(), p.copy()
-    slow[spec.tau_index] = 100.0  # far slower than any test trajectory: capped at 4x its samples
-    paths = predicted_paths(SimpleNamespace(spec=spec), np.stack([p, short, slow]), [301, 80, 80])
-    assert [len(x) for x in paths] == [301, 301, 320]
-    assert np.array_equal(paths[1], paths[0])  # the whole movement, not its first 80 samples
+    slow, absurd, broken = p.copy(), p.copy(), p.copy()
+    slow[spec.tau_index] = 12.0
+    absurd[spec.tau_index] = 1e9  # a guard on memory: cut at MAX_ROLLOUT_S
+    broken[spec.tau_index] = np.nan
+    params = np.stack([p, slow, absurd, broken])
+    assert rollout_samples(spec, params).tolist() == [301, 1201, 6001, 2]
+    paths = predicted_paths(SimpleNamespace(spec=spec), params[:3])  # a NaN tau has no rollout to draw
+    assert [len(x) for x in paths] == [301, 1201, 6001]
     assert np.abs(paths[0] - demo).max() < 1.0
+    # every path is the same as its rollout alone, whatever it was batched with
+    np.testing.assert_array_equal(paths[1], spec.rollout(slow, 1201))

@@ -115,3 +115,19 @@ def test_every_variant_applies_to_the_natural_family(variant):
         assert np.allclose(other[0], clean[0]) and not np.allclose(other[1], clean[1])
     else:
         assert not np.allclose(other[0], clean[0]) and np.allclose(other[1], clean[1])
+
+
+def test_one_way_draws_one_writing_direction_per_look_and_leaves_the_rest():
+    """The 8s all start at the right and the 9s all turn counter-clockwise; every other sample is
+    the very sample of the default family (the same generators per sample)."""
+    for seed in range(40):
+        assert N.natural_path(8, np.random.default_rng(seed), one_way=True)[1] == "from-right"
+        assert N.natural_path(9, np.random.default_rng(seed), one_way=True)[1] != "smooth"
+    kw = dict(style="natural", n_per_digit=12, seed=5)
+    a, b = generate_digits(DigitSettings(**kw)), generate_digits(DigitSettings(one_way=True, **kw))
+    same = ~np.isin(a.labels, (8, 9))
+    assert np.array_equal(a.images[same], b.images[same])
+    assert not np.array_equal(a.images[~same], b.images[~same])
+    assert b.manifest["settings"]["one_way"] is True
+    with pytest.raises(ValueError, match="needs style='natural'"):
+        DigitSettings(one_way=True)

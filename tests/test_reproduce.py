@@ -129,7 +129,7 @@ def test_amnist_transfer_is_skipped_without_the_data():
 
 def test_keys_follow_the_configuration_and_what_a_step_reads():
     a = Step("a", "digits", {"variant": "s-mnist", "settings": {"n_per_digit": 1}})
-    b = Step("b", "classifier", {"x": "@a/data.npz"})
+    b = Step("b", "judge", {"x": "@a/data.npz"})
     k1 = keys([a, b])
     k2 = keys([Step("a", "digits", {"variant": "s-mnist", "settings": {"n_per_digit": 2}}), b])
     assert k1["a"] != k2["a"] and k1["b"] != k2["b"]  # a change upstream redoes what reads from it
@@ -143,7 +143,7 @@ def test_keys_follow_the_configuration_and_what_a_step_reads():
 def test_a_failed_step_stops_its_dependents_and_the_rest_finish(tmp_path):
     good = Step("good", "digits", {"variant": "s-mnist", "settings": {"n_per_digit": 3, "digits": [0]}})
     bad = Step("bad", "digits", {"variant": "no-such-variant", "settings": {"n_per_digit": 1}})
-    after = Step("after", "classifier", {"image_size": 40, "input": "@bad/data.npz"})
+    after = Step("after", "judge", {"input": "@bad/data.npz"})
     events = []
     with pytest.raises(ReproduceError, match="step bad failed: ValueError: unknown variant") as e:
         run_plan([good, bad, after], tmp_path, jobs=2, events=lambda kind, step, **i: events.append((kind, step.name

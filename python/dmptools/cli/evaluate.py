@@ -69,6 +69,11 @@ def run(
         typer.echo(f"legible: {100 * leg['predicted']:.1f} % of predictions, {100 * leg['test']:.1f} % of test paths")
     for size, s in summary.get("sizes", {}).items():
         typer.echo(f"  {size} x {size}: {s['mean']:.3f} ± {s['std']:.3f} px")
+    for g in summary.get("real_handwriting", {}).get("groups", {}).values():
+        leg = (f"; legible {100 * g['legible']:.1f} % against a human ceiling of {100 * g['ceiling']:.1f} %"
+               if "legible" in g else "")
+        typer.echo(f"{g['title']}: {g['network']['mean']:.3f} px, class template {g['baseline']['mean']:.3f} px "
+                   f"({g['baseline_over_network']:.2f}x){leg}")
     typer.echo(f"wrote {summary['out']}")
 
 

@@ -52,6 +52,8 @@ def digits(
     style: str = typer.Option("s-mnist", "--style", help="Shape and style family: s-mnist (the dissertation's) or "
                               "natural (writer traits, alternative forms, MNIST's pen and normalisation, "
                               "human timing)."),
+    one_way: bool = typer.Option(False, "--one-way", help="natural: one writing direction per look (8s from the "
+                                 "right, 9s counter-clockwise), for training networks that write."),
     digit_list: str = typer.Option("0,1,2,3,4,5,6,7,8,9", "--digits", help="Comma-separated digits, e.g. 0,6,8,9."),
     n_per_digit: int = typer.Option(2000, "--n-per-digit", min=1, help="Samples per digit."),
     image_size: int = typer.Option(40, "--image-size", min=16, help="Digit image size in px."),
@@ -68,7 +70,8 @@ def digits(
     from dmptools.digits.preview import write_preview
 
     try:
-        settings = DigitSettings.for_variant(variant, style=style, digits=_digits(digit_list), n_per_digit=n_per_digit,
+        settings = DigitSettings.for_variant(variant, style=style, one_way=one_way, digits=_digits(digit_list),
+                                             n_per_digit=n_per_digit,
                                              image_size=image_size, background=background or None,
                                              only_split=only_split, seed=seed)
     except ValueError as e:
@@ -91,7 +94,8 @@ def amnist(
     seed: int = typer.Option(0, "--seed", min=0, help="Random seed of the augmentation and splits."),
     preview: Path = typer.Option(None, "--preview", help="Also write a PNG grid of samples with trajectories."),
 ) -> None:
-    """Import a-MNIST: digits 3 and 5 for training (augmented), the others as a held-out test set."""
+    """Import a-MNIST: digits 3 and 5 split 70 / 15 / 15 % by image (train and validation augmented), the
+    other digits and the test 3s and 5s (originals) as the held-out test split."""
     from dmptools.cli.progress import stage_progress
     from dmptools.digits.amnist import import_amnist
     from dmptools.digits.preview import write_preview

@@ -4,10 +4,11 @@ The source folder (``../shared/data/amnist``, see its README) holds ``images.npz
 file per image. The import brings images to the dataset's size with the trajectories transformed
 consistently, turns the time stamps into samples every ``dt``, and fits DMPs and AL-DMPs.
 
-Digits 3 and 5 form the dissertation's a-MNIST training set (train / validation splits by source
-image, each image augmented to ``copies`` samples with the affine transforms of 2.5.1.1). All
-other digits form a held-out **test** set of real handwriting (split code 2): never augmented,
-never to be used for training or tuning.
+Digits 3 and 5 form the dissertation's a-MNIST training set (train / validation / test splits by
+source image; train and validation images augmented to ``copies`` samples with the affine
+transforms of 2.5.1.1). All other digits form a held-out **test** set of real handwriting (split
+code 2) beside the test share of the 3s and 5s: never augmented, never to be used for training or
+tuning.
 """
 
 from __future__ import annotations
@@ -104,27 +105,27 @@ def rescale_points(points_xy: np.ndarray, source: int, size: int) -> np.ndarray:
 
 
 def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, copies: int = 10,
-                  split_fractions: tuple[float, ...] = (0.85, 0.15), seed: int = 0,
+                  split_fractions: tuple[float, ...] = (0.7, 0.15, 0.15), seed: int = 0,
                   progress: Progress | None = None, train_digits_only: bool = False):
     """Reads a-MNIST from ``source`` and returns a DigitDataset (see the module docstring).
 
-    ``train_digits_only``: only digits 3 and 5 (the dissertation's a-MNIST, Table 2.2); then
-    ``split_fractions`` may hold three shares, (train, validation, test) by source image.
+    Digits 3 and 5 are split by source image into ``split_fractions`` (train, validation[, test]);
+    their train and validation images are augmented to ``copies`` samples. The test split holds the
+    held-out digits and the test share of the 3s and 5s, all originals (the real-handwriting
+    benchmark, docs/evaluation.md), except with ``train_digits_only``: only digits 3 and 5, every
+    split augmented as the dissertation's a-MNIST of Table 2.2.
     ``progress(stage, done, total)`` follows the stages "reading" (files) and "fitting" (samples)."""
     source = Path(source)
     if not (source / "images.npz").is_file() or not (source / "trajectories").is_dir():
         raise FileNotFoundError(f"{source} does not look like the a-MNIST folder (images.npz and trajectories/)")
     if copies < 1:
         raise ValueError(f"copies must be >= 1, got {copies}")
-    n_shares = (2, 3) if train_digits_only else (2,)
-    if len(split_fractions) not in n_shares or min(split_fractions) < 0 or abs(sum(split_fractions) - 1) > 1e-9:
-        raise ValueError(f"split_fractions must be {' or '.join(map(str, n_shares))} non-negative shares summing to 1 "
-                         f"(a test share of digits 3 and 5 needs train_digits_only), got {split_fractions}")
+    if len(split_fractions) not in (2, 3) or min(split_fractions) < 0 or abs(sum(split_fractions) - 1) > 1e-9:
+        raise ValueError(f"split_fractions must be 2 or 3 non-negative shares summing to 1, got {split_fractions}")
     index, labels, images = read_images(source / "images.npz")
     row_of = {int(k): r for r, k in enumerate(index)}
     files = trajectory_files(source / "trajectories")
-    out_images, out_labels, out_traj, groups = [], [], [], []
-    c = (image_size - 1) / 2
+    originals = []  # (MNIST index, label, image, trajectory) of every usable file, in file order
     dmp, held = DMP(dt=dt, fit_method="trajectory"), 0
     for i, f in enumerate(files):
         if progress and i % 100 == 0:
@@ -137,7 +138,6 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
         r = row_of[mnist_index]
         if int(labels[r]) != label:
             raise ValueError(f"{f}: label {label} disagrees with images.npz ({labels[r]})")
-        img = source_image(images[r], image_size)
         traj = resample(rescale_points(pts[:, :2], SOURCE_SIZE, image_size), repair_times(pts[:, 2]), dt)
         if len(traj) < 3:
             continue  # shorter than two time steps: nothing to fit
@@ -146,7 +146,22 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
             # whose Euler rollout is stable, which DMP.fit requires
             held += 1
             traj = np.concatenate([traj, np.repeat(traj[-1:], dmp.min_demo_samples - len(traj), axis=0)])
-        n = copies if label in TRAIN_DIGITS else 1
+        originals.append((mnist_index, label, source_image(images[r], image_size), traj))
+    if progress:
+        progress("reading", len(files), len(files))
+    if not originals:
+        wanted = "of digits 3 or 5 " if train_digits_only else ""
+        raise ValueError(f"{source}: none of the {len(files)} trajectory files {wanted}has two time steps to fit")
+    source_labels = np.asarray([o[1] for o in originals], np.int64)
+    train = np.isin(source_labels, TRAIN_DIGITS)
+    source_split = np.full(len(originals), 2, np.int8)  # one code per source image, copies follow it
+    fractions = (*split_fractions, 0.0)[:3]
+    source_split[train] = assign_splits(source_labels[train], fractions, np.random.default_rng([seed, 7]),
+                                        np.asarray([o[0] for o in originals])[train])
+    out_images, out_labels, out_traj, split = [], [], [], []
+    c = (image_size - 1) / 2
+    for (mnist_index, label, img, traj), code in zip(originals, source_split):
+        n = copies if label in TRAIN_DIGITS and (code != 2 or train_digits_only) else 1
         for copy in range(n):
             if copy == 0:
                 im, tr = img, traj
@@ -156,21 +171,14 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
             out_images.append(im)
             out_traj.append(tr)
             out_labels.append(label)
-            groups.append(mnist_index)
-    if progress:
-        progress("reading", len(files), len(files))
-    if not out_images:
-        wanted = "of digits 3 or 5 " if train_digits_only else ""
-        raise ValueError(f"{source}: none of the {len(files)} trajectory files {wanted}has two time steps to fit")
-    labels_arr, groups = np.asarray(out_labels, np.int64), np.asarray(groups)
-    train = np.isin(labels_arr, TRAIN_DIGITS)
-    split = np.full(len(labels_arr), 2, np.int8)
-    fractions = (*split_fractions, 0.0)[:3]
-    split[train] = assign_splits(labels_arr[train], fractions, np.random.default_rng([seed, 7]), groups[train])
+            split.append(code)
     manifest = {"variant": "a-mnist", "seed": seed, "source": str(source),
                 "settings": {"image_size": image_size, "dt": dt, "copies": copies, "train_digits": list(TRAIN_DIGITS),
                              "split_fractions": list(split_fractions), "train_digits_only": train_digits_only},
                 "held_at_the_end": int(held),
-                "note": ("split 2 (test) holds a share of the images of digits 3 and 5" if train_digits_only else
-                         "split 2 (test) is real handwriting held out from training and tuning")}
-    return assemble(np.stack(out_images), labels_arr, out_traj, split, manifest, dmp, ALDMP(), progress=progress)
+                "note": ("split 2 (test) holds a share of the images of digits 3 and 5, augmented"
+                         if train_digits_only else
+                         "split 2 (test) is real handwriting held out from training and tuning (originals): the "
+                         "other digits, and a share of the 3s and 5s")}
+    return assemble(np.stack(out_images), np.asarray(out_labels, np.int64), out_traj, np.asarray(split, np.int8),
+                    manifest, dmp, ALDMP(), progress=progress)

@@ -36,6 +36,7 @@ class DigitSettings:
 
     variant: str = "s-mnist"
     style: str = "s-mnist"        # shape and style family: "s-mnist" (the dissertation's) or "natural"
+    one_way: bool = False         # natural: one writing direction per look (natural.ONE_WAY), for writing networks
     digits: tuple[int, ...] = tuple(range(10))
     n_per_digit: int = 2000
     image_size: int = 40          # lengths below (height, width, blur, shift) scale with it
@@ -75,6 +76,8 @@ class DigitSettings:
             raise ValueError(f"background ({self.background} px) must be at least image_size ({self.image_size} px)")
         if self.style not in STYLES:
             raise ValueError(f"unknown style {self.style!r}; choose one of {', '.join(STYLES)}")
+        if self.one_way and self.style != "natural":
+            raise ValueError("one_way chooses among the natural family's forms: it needs style='natural'")
         if self.only_split not in (None, *SPLITS):
             raise ValueError(f"only_split must be one of {sorted(SPLITS)} or None, got {self.only_split!r}")
         if len(self.split_fractions) != 3 or abs(sum(self.split_fractions) - 1) > 1e-9 or min(self.split_fractions) < 0:
@@ -130,7 +133,7 @@ def _natural_sample(s: DigitSettings, label: int, shape_rng, pen_rng, ink: float
     width = pen_rng.uniform(*N.PEN["fine_width" if fine else "width"])
     blur, gain = pen_rng.uniform(*N.PEN["blur"]), pen_rng.uniform(*N.PEN["gain"])
     box = pen_rng.uniform(*N.PEN["fine_box"]) if fine else 1.0
-    path = N.mnist_frame(N.natural_path(label, shape_rng)[0], src, width, box)
+    path = N.mnist_frame(N.natural_path(label, shape_rng, one_way=s.one_way)[0], src, width, box)
     path = N.place(path, src, width, pen_rng.uniform(-N.PEN["shift"], N.PEN["shift"], 2))  # not always exactly centred
     img = np.clip(gain * R.render(path, src, width, blur), 0.0, 1.0)
     if s.image_size != src:

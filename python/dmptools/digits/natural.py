@@ -42,6 +42,13 @@ FORMS: dict[int, dict[str, float]] = {
     9: {"cusp": 0.55, "smooth": 0.25, "open": 0.2},
 }
 
+# One writing direction per look, for training networks that write (``DigitSettings.one_way``): an
+# 8 begun from the left is the mirror path of one begun from the right over nearly the same ink,
+# and so is a 9 whose loop turns clockwise; from the image alone a network cannot tell them apart
+# and, trained on both, writes their average, which nobody writes (docs/datasets.md). A classifier
+# is trained on every form.
+ONE_WAY: dict[int, dict[str, float]] = {8: {"from-right": 1.0}, 9: {"cusp": 0.7, "open": 0.3}}
+
 MNIST_SIZE = 28      # MNIST's images
 MNIST_BOX = 20 / 28  # MNIST: the digit's bounding box scaled to 20 px of the 28 px image
 # The pen, in px of the 28 px image: stroke width, Gaussian blur, and a gain that saturates the core
@@ -59,8 +66,8 @@ TRAITS = {"slant": (-0.2, 0.45), "aspect": (0.65, 1.3), "tilt": (-10.0, 10.0), "
           "wavenumber": 2.0}
 
 
-def choose_form(digit: int, rng: np.random.Generator) -> str:
-    forms = FORMS[digit]
+def choose_form(digit: int, rng: np.random.Generator, one_way: bool = False) -> str:
+    forms = ONE_WAY.get(digit, FORMS[digit]) if one_way else FORMS[digit]
     names = list(forms)
     w = np.asarray([forms[n] for n in names])
     return names[int(rng.choice(len(names), p=w / w.sum()))]
@@ -174,9 +181,11 @@ def deform(path: np.ndarray, rng: np.random.Generator, amplitude: float | None =
     return out
 
 
-def natural_path(digit: int, rng: np.random.Generator, corner_radius: float = 0.06) -> tuple[np.ndarray, str]:
-    """A dense pen path of ``digit`` in shape units (height about 1) and the form drawn."""
-    form = choose_form(digit, rng)
+def natural_path(digit: int, rng: np.random.Generator, corner_radius: float = 0.06,
+                 one_way: bool = False) -> tuple[np.ndarray, str]:
+    """A dense pen path of ``digit`` in shape units (height about 1) and the form drawn (with
+    ``one_way``, of the ``ONE_WAY`` forms)."""
+    form = choose_form(digit, rng, one_way)
     path = pieces_to_path(natural_pieces(digit, form, rng))
     path = deform(writer_transform(path, rng), rng)
     w, h = np.ptp(path, axis=0) + 1e-9

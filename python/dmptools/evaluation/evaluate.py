@@ -1,13 +1,14 @@
 """Evaluate a trained run on a dataset split: predicted paths, DTW errors, legibility (2.5.3).
 
-The network's parameters are integrated to a path (a DMP over the test trajectory's duration, a
-normalized AL-DMP on 200 points of s in [0, 1]); predicted and test paths are both resampled at
+The network's parameters are integrated to a path (a DMP over its own predicted tau: the whole
+movement it writes, whatever the test trajectory's timing; a normalized AL-DMP on 200 points of s
+in [0, 1]); predicted and test paths are both resampled at
 equidistant arc-length steps of about 0.2 px and compared by DTW, normalised by n + m.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,6 +22,7 @@ from dmptools.training.run import Run
 ROLLOUT_FIELDS = ("n_dims", "n_basis", "alpha_z", "beta_z", "alpha_x", "centers", "widths", "rbf_cutoff",
                   "scale_forcing", "dt")  # what decides a rollout; fit settings may differ
 ALDMP_POINTS = 200
+MAX_ROLLOUT_S = 60.0  # see rollout_samples
 
 
 class EvaluationError(ValueError):
@@ -66,17 +68,30 @@ def check_compatible(run: Run, data: DigitDataset) -> None:
                               f"the dataset's are {size} x {data.images.shape[2]}")
 
 
-def predicted_paths(run: Run, params: np.ndarray, durations: Sequence[int]) -> list[np.ndarray]:
-    """Paths of predicted parameters: each DMP over its own predicted duration tau (the movement it
-    writes, whatever the test trajectory's timing; at most 4x the test trajectory's ``durations``
-    samples), AL-DMPs on 200 points."""
-    if isinstance(run.spec, DMP):
-        own = np.rint(np.asarray(params[:, run.spec.tau_index], np.float64) / run.spec.dt).astype(np.int64) + 1
-        n = np.clip(own, 2, 4 * np.asarray(durations, np.int64))
-        y = run.spec.rollout(params, int(n.max()))
-        return [y[b, : int(k)] for b, k in enumerate(n)]
-    y = run.spec.rollout(params, np.linspace(0.0, 1.0, ALDMP_POINTS))
-    return list(y)
+def rollout_samples(spec: DMP, params: np.ndarray) -> np.ndarray:
+    """Samples (B,) of each DMP's whole movement, t = 0 .. tau: what the network writes, whatever
+    the timing of the trajectory it is compared with; at least 2, at most ``MAX_ROLLOUT_S`` / dt + 1
+    (a guard on memory against an absurd tau, not a rule of timing)."""
+    tau = np.nan_to_num(np.asarray(params, np.float64)[..., spec.tau_index], nan=0.0)
+    n = np.rint(np.clip(tau, 0.0, MAX_ROLLOUT_S) / spec.dt) + 1
+    return np.clip(n, 2, None).astype(np.int64)
+
+
+def predicted_paths(run: Run, params: np.ndarray) -> list[np.ndarray]:
+    """Paths of predicted parameters: each DMP over its own predicted duration tau (its whole
+    movement; :func:`rollout_samples`), AL-DMPs on 200 points of s in [0, 1]."""
+    if not isinstance(run.spec, DMP):
+        return list(run.spec.rollout(params, np.linspace(0.0, 1.0, ALDMP_POINTS)))
+    n = rollout_samples(run.spec, params)
+    out: list[np.ndarray] = [np.zeros((0, 2))] * len(n)
+    order = np.argsort(n, kind="stable")  # similar lengths together: no chunk integrates far past its samples
+    for chunk in np.array_split(order, max(1, len(order) // 256)):
+        if len(chunk) == 0:
+            continue
+        y = run.spec.rollout(params[chunk], int(n[chunk].max()))
+        for b, j in enumerate(chunk):
+            out[j] = y[b, : int(n[j])]
+    return out
 
 
 def dtw_errors(predicted: list, targets: list, step: float = 0.2, normalize: str = "lengths",
@@ -124,7 +139,7 @@ def evaluate(run: Run, data: DigitDataset, split: str = "test", size: int | None
         if progress:
             progress(len(chunk))
     params = np.concatenate(params)
-    predicted = predicted_paths(run, params, [len(t) for t in targets])
+    predicted = predicted_paths(run, params)
     errors = dtw_errors(predicted, targets, step, normalize, threads)
     return Evaluation(index, data.labels[index], errors, predicted, targets, images, int(images.shape[1]),
                       np.asarray(offsets, np.float64), frame)

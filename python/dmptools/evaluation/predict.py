@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from dmptools.evaluation import figures
-from dmptools.evaluation.evaluate import EvaluationError
+from dmptools.evaluation.evaluate import EvaluationError, rollout_samples
 from dmptools.evaluation.images import find_sheet, network_input, read_grey
 from dmptools.fileio import atomic_file
 from dmptools.primitives import DMP
@@ -27,10 +27,10 @@ PRIMITIVE_FORMAT = "dmptools-primitive"
 
 
 def trajectory(spec, params: np.ndarray, duration: float, dt: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
-    """t (n,), y (n, d): a DMP over its own tau; a normalized AL-DMP over ``duration`` seconds with
-    the quintic schedule of 2.1.5."""
+    """t (n,), y (n, d): a DMP over its own tau (the movement ``dmptools eval`` scores); a
+    normalized AL-DMP over ``duration`` seconds with the quintic schedule of 2.1.5."""
     if isinstance(spec, DMP):
-        n = int(round(params[spec.tau_index] / spec.dt)) + 1
+        n = int(rollout_samples(spec, params))
         return np.arange(n) * spec.dt, spec.rollout(params, n)
     t, y, _, _ = spec.execute(params, duration, dt)
     return t, y

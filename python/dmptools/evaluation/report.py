@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from dmptools.digits.dataset import load_dataset
-from dmptools.evaluation import figures, legibility
-from dmptools.evaluation.evaluate import Evaluation, EvaluationError, digit_frame, evaluate
+from dmptools.evaluation import figures, legibility, realwriting
+from dmptools.evaluation.evaluate import Evaluation, EvaluationError, evaluate
 from dmptools.evaluation.stats import anova_tukey, format_p, summarize, t_test
 from dmptools.fileio import atomic_file, writable_dir
 from dmptools.training.loop import file_sha256
@@ -41,12 +41,15 @@ def _output_dir(path: Path) -> Iterator[Path]:
         raise
 
 
-def errors_csv(ev: Evaluation, size: int | None = None) -> str:
+def errors_csv(ev: Evaluation, size: int | None = None, baseline: np.ndarray | None = None) -> str:
+    """One row per sample; ``baseline``: the class template's error on it as well (a-MNIST)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow((["size"] if size is not None else []) + ["index", "label", "dtw_error_px"])
-    for j, label, e in zip(ev.index, ev.labels, ev.errors):
-        w.writerow(([size] if size is not None else []) + [int(j), int(label), f"{e:.6f}"])
+    w.writerow((["size"] if size is not None else []) + ["index", "label", "dtw_error_px"]
+               + (["template_dtw_error_px"] if baseline is not None else []))
+    for i, (j, label, e) in enumerate(zip(ev.index, ev.labels, ev.errors)):
+        w.writerow(([size] if size is not None else []) + [int(j), int(label), f"{e:.6f}"]
+                   + ([f"{baseline[i]:.6f}"] if baseline is not None else []))
     return buf.getvalue()
 
 
@@ -64,13 +67,13 @@ def overlay(ev: Evaluation, per_label: int = 4, tile: int = 160) -> np.ndarray:
 def evaluate_run(run_dir: str | os.PathLike, data_path: str | os.PathLike, split: str = "test",
                  sizes: Sequence[int] = (), legible: bool = True, threads: int = 0,
                  progress: Callable[[int], None] | None = None, total: Callable[[int], None] | None = None,
-                 out: str | os.PathLike | None = None, classifier_cache: str | os.PathLike | None = None) -> dict:
+                 out: str | os.PathLike | None = None, judge_cache: str | os.PathLike | None = None) -> dict:
     """Evaluates the run on the dataset's ``split`` and writes ``out`` (default
     ``RUN/eval/<dataset stem>/``).
 
     Returns the summary (also in summary.json). ``sizes``: the same test digits on test
     backgrounds of each size as well. ``total(n)`` announces the number of progress steps.
-    ``classifier_cache``: where the legibility classifier is kept (default: beside ``out``).
+    ``judge_cache``: where the legibility judge is kept (default: beside ``out``).
     """
     run = load_run(run_dir)
     data_path = Path(data_path)
@@ -78,28 +81,37 @@ def evaluate_run(run_dir: str | os.PathLike, data_path: str | os.PathLike, split
     out = Path(out) if out is not None else Path(run_dir) / "eval" / data_path.stem
     with _output_dir(out) as out:
         return _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, threads, progress, total,
-                              classifier_cache)
+                              judge_cache)
 
 
 def _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, threads, progress, total,
-                   classifier_cache) -> dict:
+                   judge_cache) -> dict:
     n = len(data.indices(split))
+    real = realwriting.is_amnist(data.manifest) and split == "test"
     if total:
-        total(n * (1 + len(sizes)) + (n if legible else 0))
+        total(n * (1 + len(sizes)) + (n if legible else 0) + (n if real else 0))
     ev = evaluate(run, data, split, threads=threads, progress=progress)
     summary = {"run": str(Path(run_dir).resolve()), "dataset": str(data_path.resolve()),
                "dataset_sha256": file_sha256(data_path), "split": split, "step_px": 0.2,
                "normalize": "lengths", "model": run.config["model"], "epoch": run.epoch,
                "errors": summarize(ev.errors, ev.labels)}
+    reads = None
     if legible:
-        summary["legibility"] = _legibility(run, data, ev, out, progress, classifier_cache)
+        reads = _reads(ev, out, progress, judge_cache)
+        summary["legibility"] = _legibility(ev, reads)
+    baseline = None
+    if real:
+        baseline = realwriting.baseline_errors(ev, threads)
+        summary["real_handwriting"] = realwriting.benchmark(ev, baseline, reads)
+        if progress:
+            progress(n)
     by_size = {}
     for size in sizes:
         e = evaluate(run, data, split, size=int(size), threads=threads, progress=progress)
         by_size[int(size)] = e
     if by_size:
         summary["sizes"] = {str(s): summarize(e.errors)["overall"] for s, e in by_size.items()}
-    _write_text(out / "errors.csv", errors_csv(ev))
+    _write_text(out / "errors.csv", errors_csv(ev, baseline=baseline))
     if by_size:
         _write_text(out / "sizes.csv", "".join(errors_csv(e, s) if i == 0 else errors_csv(e, s).split("\n", 1)[1]
                                                for i, (s, e) in enumerate(by_size.items())))
@@ -113,19 +125,22 @@ def _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, th
     return summary
 
 
-def _legibility(run, data, ev: Evaluation, out: Path, progress, cache=None) -> dict:
-    """Shares of predicted and of test paths read as their true digit."""
-    frame_images, _ = digit_frame(data, ev.index[:1])
-    size = int(frame_images.shape[1])
-    clf = legibility.clean_classifier(size, cache=cache or out.parent / f"legibility-classifier-{size}.pt")
-    pred = legibility.read_as(clf, ev.in_digit_frame(ev.predicted), size)
-    true = legibility.read_as(clf, ev.in_digit_frame(ev.targets), size)
+def _reads(ev: Evaluation, out: Path, progress, cache=None) -> dict[str, np.ndarray]:
+    """What the legibility judge reads in each predicted and each test path."""
+    judge = legibility.legibility_judge(cache=cache or out.parent / "legibility-judge.pt")
+    reads = {"predicted": legibility.read_as(judge, ev.predicted), "test": legibility.read_as(judge, ev.targets)}
     if progress:
         progress(len(ev.index))
+    return reads
+
+
+def _legibility(ev: Evaluation, reads: dict[str, np.ndarray]) -> dict:
+    """Shares of predicted and of test paths read as their true digit, overall and per digit."""
+    pred, true = reads["predicted"], reads["test"]
     per = {str(int(k)): {"predicted": float((pred[ev.labels == k] == k).mean()),
                          "test": float((true[ev.labels == k] == k).mean())} for k in np.unique(ev.labels)}
     return {"predicted": float((pred == ev.labels).mean()), "test": float((true == ev.labels).mean()),
-            "by_label": per, "classifier": legibility.CLASSIFIER}
+            "by_label": per, "judge": legibility.judge_settings()}
 
 
 def report_md(s: dict) -> str:
@@ -146,8 +161,11 @@ def report_md(s: dict) -> str:
     extra = f" **{100 * leg['predicted']:.1f} %** | {100 * leg['test']:.1f} % |" if leg else ""
     lines.append(f"| **all** | {o['n']} | **{_pm(o)}** | {o['median']:.3f} | {o['max']:.3f} |{extra}")
     if leg:
-        lines += ["", "Legibility: each path drawn as a clean generated digit and read by a digit classifier "
-                  "trained on clean generated digits; the share read as its true digit."]
+        lines += ["", "Legibility: each path drawn as a scanned digit looks (MNIST's framing and pen) and read by a "
+                  "digit classifier trained on generated digits only; the share read as its true digit, for the "
+                  "predicted paths and for the test trajectories themselves (the ceiling)."]
+    if "real_handwriting" in s:
+        lines += ["", *realwriting.benchmark_md(s["real_handwriting"])]
     if "sizes" in s:
         lines += ["", "## Input sizes (test digits on test backgrounds)", "", "| size | DTW error, px |", "|---|---|"]
         lines += [f"| {k} x {k} | {_pm(v)} |" for k, v in s["sizes"].items()]

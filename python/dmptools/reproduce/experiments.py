@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from dmptools.evaluation.realwriting import HEADER, benchmark_cells
 from dmptools.evaluation.stats import format_p
 from dmptools.reproduce.runner import Step
 from dmptools.training.config import TrainConfig
@@ -109,15 +110,19 @@ def _train(name: str, data: str, sc: dict, model: str, loss: str, head: str = "d
     return Step(name, "train", cfg, cost=COST[model] * n * n_epochs / 2e5 * (image / 40) ** 2)
 
 
-def _classifier() -> Step:
-    return Step("legibility-classifier", "classifier", {"image_size": 40}, cost=1.0)
+def _judge() -> Step:
+    from dmptools.evaluation.legibility import judge_settings
+
+    return Step("legibility-judge", "judge", {"settings": judge_settings()}, cost=1.0)
 
 
 def _evaluate(name: str, run: str, data: str, sc: dict, legible: bool | None = None, sizes=()) -> Step:
     legible = sc["legible"] if legible is None else legible
-    cfg = {"run": f"@{run}/run", "data": data, "split": "test", "legible": legible, "sizes": list(sizes)}
+    # "rollout": each DMP over its own tau (the scoring rule: a change of it must redo every evaluation)
+    cfg = {"run": f"@{run}/run", "data": data, "split": "test", "legible": legible, "sizes": list(sizes),
+           "rollout": "whole"}
     if legible:
-        cfg["classifier"] = "@legibility-classifier/classifier.pt"
+        cfg["judge"] = "@legibility-judge/judge.pt"
     return Step(name, "evaluate", cfg, cost=0.5 + 0.1 * len(sizes))
 
 
@@ -131,7 +136,7 @@ def _suffix(data: str) -> str:
 
 
 def table_2_2_steps(sc: dict, ctx: dict) -> list[Step]:
-    steps = [_smnist(sc), *([_classifier()] if sc["legible"] else [])]
+    steps = [_smnist(sc), *([_judge()] if sc["legible"] else [])]
     for data in _datasets_2_2(sc, ctx):
         if data == "amnist35":
             steps.append(Step("amnist35", "amnist", {"source": str(ctx["amnist"]), "image_size": 40, "copies": 10,
@@ -177,35 +182,85 @@ def table_2_2_report(res: dict, sc: dict, ctx: dict) -> Section:
     return Section(md, held, "the trajectory loss (2.36) beats the parameter loss (2.35), p < 0.001")
 
 
+AMNIST_TEST = {"image_size": 40, "copies": 1, "split_fractions": [0.7, 0.15, 0.15]}  # originals in test
+# The project's targets for real handwriting (issue 19), judged on the held-out digits
+REAL_TARGETS = {"mean_px": 1.2, "digit_px": 2.0, "of_ceiling": 0.9, "over_template": 2.0}
+
+
+def _natural_run(sc: dict) -> list[Step]:
+    """The best real-handwriting recipe: the network trained on the natural family."""
+    net = sc["nets"][-1]
+    return [_digits("natural-one-way", "s-mnist", style="natural", one_way=True, n_per_digit=sc["per_digit"]),
+            _train(f"train-{net}-trajectory-natural", "natural-one-way", sc, net, "trajectory")]
+
+
 def amnist_steps(sc: dict, ctx: dict) -> list[Step]:
     net = sc["nets"][-1]
-    return [*table_2_2_steps(sc, ctx),
-            Step("amnist", "amnist", {"source": str(ctx["amnist"]), "image_size": 40, "copies": 1}, cost=1.0),
+    return [*table_2_2_steps(sc, ctx), *_natural_run(sc),
+            Step("amnist", "amnist", {"source": str(ctx["amnist"]), **AMNIST_TEST}, cost=1.0),
+            _evaluate("eval-amnist-natural", f"train-{net}-trajectory-natural", "@amnist/data.npz", sc),
             _evaluate("eval-amnist", f"train-{net}-trajectory", "@amnist/data.npz", sc)]
 
 
+def _held_out(e: dict) -> dict:
+    """The held-out digits' figures of an a-MNIST evaluation (the errors overall in older results)."""
+    g = e.get("real_handwriting", {}).get("groups", {}).get("held-out")
+    return g["network"] if g else e["errors"]["overall"]
+
+
+def real_targets(e: dict) -> dict[str, bool]:
+    """Which of REAL_TARGETS an a-MNIST evaluation meets on the held-out digits (legibility against
+    the human ceiling only where it was measured)."""
+    g = e["real_handwriting"]["groups"]["held-out"]
+    digits = {k: v["mean"] for k, v in e["errors"]["by_label"].items() if int(k) not in (3, 5)}
+    out = {"mean": g["network"]["mean"] <= REAL_TARGETS["mean_px"],
+           "every digit": max(digits.values()) <= REAL_TARGETS["digit_px"],
+           "over template": g["baseline_over_network"] >= REAL_TARGETS["over_template"]}
+    if g.get("legible_over_ceiling") is not None:
+        out["of ceiling"] = g["legible_over_ceiling"] >= REAL_TARGETS["of_ceiling"]
+    return out
+
+
 def amnist_report(res: dict, sc: dict, ctx: dict) -> Section:
-    e = res["eval-amnist"]
     net = NET_TITLES[sc["nets"][-1]]
-    lines = [f"{net} trained with the trajectory loss on synthetic s-MNIST only, evaluated on the held-out real "
-             "a-MNIST digits (0, 1, 2, 4, 6, 7, 8, 9: never used for training or tuning) against the person's "
-             "own pen trajectory.", "", "| digit | n | DTW error, px | legible (predicted) |", "|---|---|---|---|"]
-    leg = e.get("legibility")
-    for k, v in e["errors"]["by_label"].items():
-        lines.append(f"| {k} | {v['n']} | {_pm(v['mean'], v['std'])} | {_share(leg and leg['by_label'].get(k))} |")
-    o = e["errors"]["overall"]
-    lines.append(f"| all | {o['n']} | {_pm(o['mean'], o['std'])} | {_share(leg)} |")
-    lines += ["", "Real images with the person's trajectory (blue) and the predicted one (red):", "",
-              "![a-MNIST overlay](steps/eval-amnist/overlay.png)"]
-    return Section("\n".join(lines), None, "not in the dissertation")
+    runs = {"natural": res["eval-amnist-natural"], "s-MNIST": res["eval-amnist"]}
+    lines = [f"{net} trained with the trajectory loss on generated digits only (the natural family, the project's "
+             "recipe for real handwriting, and s-MNIST), writing real a-MNIST digits that no model was trained or "
+             "tuned on: the held-out digits (0, 1, 2, 4, 6, 7, 8, 9) and the test share of the 3s and 5s, each "
+             "against the person's own pen trajectory. The class template is the mean generated trajectory of the "
+             "true digit placed on the image's ink box (it reads no shape); the human ceiling is the share of the "
+             "people's own trajectories the legibility judge reads as their digit.", "",
+             "| trained on | digits | " + " | ".join(HEADER) + " |", "|---" * (len(HEADER) + 2) + "|"]
+    for name, e in runs.items():
+        lines += ["| " + " | ".join([name, *row]) + " |" for row in benchmark_cells(e["real_handwriting"])]
+    by = {k: e["errors"]["by_label"] for k, e in runs.items()}
+    base = runs["natural"]["real_handwriting"]["baseline_by_label"]
+    leg = {k: (e.get("legibility") or {}).get("by_label", {}) for k, e in runs.items()}
+    lines += ["", "Per digit, DTW error in px (legible share, where measured):", "",
+              "| digit | n | natural | s-MNIST | class template | human ceiling |", "|---|---|---|---|---|---|"]
+    for k, v in by["natural"].items():
+        cells = [f"{_pm(by[r][k]['mean'], by[r][k]['std'])}" + (f" ({100 * leg[r][k]['predicted']:.0f} %)"
+                                                                 if k in leg[r] else "") for r in runs]
+        ceiling = f"{100 * leg['natural'][k]['test']:.0f} %" if k in leg["natural"] else "n/a"
+        lines.append(f"| {k} | {v['n']} | {' | '.join(cells)} | {base[k]:.3f} | {ceiling} |")
+    met = real_targets(runs["natural"])
+    lines += ["", "Targets on the held-out digits (natural-trained): " + ", ".join(
+        f"{k} {'met' if ok else 'not met'}" for k, ok in met.items()) + f" ({_targets_text()}).", "",
+              "Real images with the person's trajectory (blue) and the natural-trained prediction (red):", "",
+              "![a-MNIST overlay](steps/eval-amnist-natural/overlay.png)"]
+    return Section("\n".join(lines), all(met.values()), "natural-trained network on the held-out real digits: "
+                   + _targets_text() + " (the project's targets; not in the dissertation)")
+
+
+def _targets_text() -> str:
+    t = REAL_TARGETS
+    return (f"mean DTW <= {t['mean_px']} px, no digit above {t['digit_px']} px, >= {t['over_template']:.0f}x better "
+            f"than the class template, legible >= {100 * t['of_ceiling']:.0f} % of the human ceiling")
 
 
 def natural_steps(sc: dict, ctx: dict) -> list[Step]:
     """Issue 10's experiment: the natural family against the s-MNIST family on real handwriting."""
-    net = sc["nets"][-1]
-    steps = [*amnist_steps(sc, ctx), _digits("natural", "s-mnist", style="natural", n_per_digit=sc["per_digit"]),
-             _train(f"train-{net}-trajectory-natural", "natural", sc, net, "trajectory"),
-             _evaluate("eval-amnist-natural", f"train-{net}-trajectory-natural", "@amnist/data.npz", sc)]
+    steps = amnist_steps(sc, ctx)
     for style in ("s-mnist", "natural"):
         steps += [Step(f"classifier-transfer-{style}-{seed}", "classifier-transfer", {
             "style": style, "amnist": str(ctx["amnist"]), "n_per_digit": sc["transfer_per_digit"], "seed": seed},
@@ -238,16 +293,16 @@ def natural_report(res: dict, sc: dict, ctx: dict) -> Section:
     e = {"s-mnist": res["eval-amnist"], "natural": res["eval-amnist-natural"]}
     net = NET_TITLES[sc["nets"][-1]]
     lines += ["", f"{net} trained with the trajectory loss on each family, writing the held-out real a-MNIST digits "
-              "(0, 1, 2, 4, 6, 7, 8, 9; measured once, never used for training or tuning):", "",
-              "| trained on | DTW error, px | legible (predicted) |", "|---|---|---|"]
+              "(0, 1, 2, 4, 6, 7, 8, 9; never used for training or tuning; the amnist-transfer section has the "
+              "whole benchmark):", "", "| trained on | DTW error, px |", "|---|---|"]
     for style, v in e.items():
-        o = v["errors"]["overall"]
-        lines.append(f"| {style} | {_pm(o['mean'], o['std'])} | {_share(v.get('legibility'))} |")
+        o = _held_out(v)
+        lines.append(f"| {style} | {_pm(o['mean'], o['std'])} |")
     lines += ["", "Real images, the person's trajectory (blue) and the natural-trained prediction (red):", "",
               "![natural-trained on a-MNIST](steps/eval-amnist-natural/overlay.png)"]
     natural_smnist = statistics.fmean(v["smnist_test"] for v in c["natural"])  # it contains the old shapes
     held = (natural_35 >= 0.95 and natural_smnist >= 0.95 and
-            e["natural"]["errors"]["overall"]["mean"] < e["s-mnist"]["errors"]["overall"]["mean"])
+            _held_out(e["natural"])["mean"] < _held_out(e["s-mnist"])["mean"])
     return Section("\n".join(lines), held, "natural-trained: >= 95 % of real 3s and 5s and of generated s-MNIST "
                    "digits read correctly (means over seeds), and real digits written closer than s-MNIST-trained "
                    "(issue 10's targets)")
@@ -579,8 +634,8 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
                table_2_4_report),
     Experiment("table-2.5", "Table 2.5: input images of every size, normalized AL-DMPs and time scaling", CH2,
                table_2_5_steps, table_2_5_report),
-    Experiment("amnist-transfer", "Real handwriting: an s-MNIST-trained network on held-out a-MNIST digits",
-               ("demo", "reduced", "full"), amnist_steps, amnist_report, needs="amnist"),
+    Experiment("amnist-transfer", "Real handwriting: networks trained on generated digits write held-out a-MNIST "
+               "digits", ALL, amnist_steps, amnist_report, needs="amnist"),
     Experiment("natural-transfer", "Natural-handwriting digits: training that transfers to real handwriting",
                ("reduced", "full", "test"), natural_steps, natural_report, needs="amnist"),
     Experiment("table-3.1", "Table 3.1: reproduction errors of the latent spaces", ALL, table_3_1_steps,

@@ -26,19 +26,19 @@ def amnist(cfg: dict, out: Path) -> dict:
     """The a-MNIST digits (``gen-data amnist``); split "test" holds the held-out real digits."""
     from dmptools.digits.amnist import import_amnist
 
+    shares = {"split_fractions": tuple(cfg["split_fractions"])} if "split_fractions" in cfg else {}
     data = import_amnist(cfg["source"], image_size=cfg.get("image_size", 40), copies=cfg.get("copies", 1),
-                         split_fractions=tuple(cfg.get("split_fractions", (0.85, 0.15))),
-                         train_digits_only=cfg.get("train_digits_only", False))
+                         train_digits_only=cfg.get("train_digits_only", False), **shares)
     data.save(out / "data.npz")
     return {"samples": len(data)}
 
 
-def classifier(cfg: dict, out: Path) -> dict:
-    """The legibility classifier of ``dmptools eval``, trained once for every evaluation."""
-    from dmptools.evaluation.legibility import clean_classifier
+def judge(cfg: dict, out: Path) -> dict:
+    """The legibility judge of ``dmptools eval``, trained once for every evaluation."""
+    from dmptools.evaluation.legibility import judge_settings, legibility_judge
 
-    clean_classifier(cfg["image_size"], cache=out / "classifier.pt")
-    return {"image_size": cfg["image_size"]}
+    legibility_judge(cache=out / "judge.pt")
+    return {"judge": judge_settings()}
 
 
 def classifier_transfer(cfg: dict, out: Path) -> dict:
@@ -63,8 +63,9 @@ def evaluate(cfg: dict, out: Path) -> dict:
     from dmptools.evaluation.report import evaluate_run
 
     s = evaluate_run(cfg["run"], cfg["data"], cfg.get("split", "test"), sizes=cfg.get("sizes", ()),
-                     legible=cfg.get("legible", True), threads=1, out=out, classifier_cache=cfg.get("classifier"))
-    return {"errors": s["errors"], "legibility": s.get("legibility"), "sizes": s.get("sizes", {})}
+                     legible=cfg.get("legible", True), threads=1, out=out, judge_cache=cfg.get("judge"))
+    return {"errors": s["errors"], "legibility": s.get("legibility"), "sizes": s.get("sizes", {}),
+            **({"real_handwriting": s["real_handwriting"]} if "real_handwriting" in s else {})}
 
 
 def compare(cfg: dict, out: Path) -> dict:
@@ -119,7 +120,7 @@ def throwing_augment(cfg: dict, out: Path) -> dict:
 
 
 KINDS: dict[str, Callable[[dict, Path], dict]] = {
-    "digits": digits, "amnist": amnist, "classifier": classifier, "classifier-transfer": classifier_transfer,
+    "digits": digits, "amnist": amnist, "judge": judge, "classifier-transfer": classifier_transfer,
     "train": train, "evaluate": evaluate,
     "compare": compare, "throwing-data": throwing_data, "throwing-latent": throwing_latent,
     "throwing-gpr": throwing_gpr, "throwing-rl": throwing_rl, "throwing-augment": throwing_augment,

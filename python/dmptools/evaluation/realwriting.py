@@ -1,0 +1,87 @@
+"""The real-handwriting benchmark: a run on the test split of an a-MNIST dataset (``gen-data
+amnist``), the held-out digits and the test 3s and 5s apart (all originals), each against the
+class-template baseline on the same digits and beside the human ceiling of the legibility judge
+(the share of the people's own trajectories it reads). docs/evaluation.md describes it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats
+
+from dmptools.digits.amnist import TRAIN_DIGITS
+from dmptools.evaluation.baseline import TEMPLATE, class_templates, template_paths
+from dmptools.evaluation.evaluate import Evaluation, dtw_errors
+from dmptools.evaluation.stats import format_p, summarize
+
+GROUPS = {"held-out": "held-out digits (0, 1, 2, 4, 6, 7, 8, 9)", "3-and-5": "test 3s and 5s"}
+
+
+def is_amnist(manifest: dict) -> bool:
+    """Whether a dataset manifest is that of ``gen-data amnist``."""
+    return manifest.get("variant") == "a-mnist"
+
+
+def group_masks(labels: np.ndarray) -> dict[str, np.ndarray]:
+    train = np.isin(labels, TRAIN_DIGITS)
+    return {"held-out": ~train, "3-and-5": train}
+
+
+def baseline_errors(ev: Evaluation, threads: int = 0) -> np.ndarray:
+    """DTW error of the class template of each sample's true digit on its image (px)."""
+    templates = class_templates(int(ev.images.shape[1]))
+    return dtw_errors(template_paths(templates, ev.images, ev.labels), ev.targets, threads=threads)
+
+
+def benchmark(ev: Evaluation, baseline: np.ndarray, reads: dict[str, np.ndarray] | None = None) -> dict:
+    """Per group: the run's and the baseline's DTW errors, their ratio, the paired Wilcoxon
+    signed-rank test between them (the same digits), and with ``reads`` (what the judge read in
+    each ``"predicted"`` and ``"test"`` path) the legible share, the human ceiling and their ratio."""
+    out = {"baseline": {"kind": "class template", **TEMPLATE}, "groups": {},
+           "baseline_by_label": {k: v["mean"] for k, v in summarize(baseline, ev.labels)["by_label"].items()}}
+    for name, mask in group_masks(ev.labels).items():
+        if not mask.any():
+            continue
+        net, base = ev.errors[mask], baseline[mask]
+        g = {"title": GROUPS[name], "n": int(mask.sum()), "network": summarize(net)["overall"],
+             "baseline": summarize(base)["overall"],
+             "baseline_over_network": float(base.mean() / max(net.mean(), 1e-12))}
+        if mask.sum() >= 2 and np.any(net != base):
+            w = stats.wilcoxon(net, base)
+            g["wilcoxon"] = {"statistic": float(w.statistic), "p": float(w.pvalue)}
+        if reads is not None:
+            legible = float((reads["predicted"][mask] == ev.labels[mask]).mean())
+            ceiling = float((reads["test"][mask] == ev.labels[mask]).mean())
+            g.update(legible=legible, ceiling=ceiling, legible_over_ceiling=legible / ceiling if ceiling else None)
+        out["groups"][name] = g
+    return out
+
+
+HEADER = ["n", "DTW, px (network)", "DTW, px (class template)", "template / network", "paired Wilcoxon", "legible",
+          "human ceiling", "legible / ceiling"]
+
+
+def benchmark_cells(b: dict) -> list[list[str]]:
+    """One row of table cells per group: its title, then the columns of ``HEADER``."""
+    rows = []
+    for g in b["groups"].values():
+        n, t, p = g["network"], g["baseline"], g.get("wilcoxon")
+        rows.append([g["title"], str(g["n"]), f"{n['mean']:.3f} ± {n['std']:.3f}", f"{t['mean']:.3f} ± {t['std']:.3f}",
+                     f"{g['baseline_over_network']:.2f}x", format_p(p["p"]) if p else "n/a",
+                     *(_percent(g.get(k)) for k in ("legible", "ceiling", "legible_over_ceiling"))])
+    return rows
+
+
+def benchmark_md(b: dict) -> list[str]:
+    """The benchmark's section of report.md."""
+    return ["## Real handwriting (a-MNIST)", "",
+            "Each person's own pen trajectory against the network's movement, and against the class template "
+            "(the mean generated trajectory of the true digit placed on the image's ink box: no shape read). "
+            "Legibility: the share of predicted paths the judge reads as their digit; ceiling: the share of the "
+            "people's own trajectories it reads.", "",
+            "| digits | " + " | ".join(HEADER) + " |", "|---" * (len(HEADER) + 1) + "|",
+            *("| " + " | ".join(r) + " |" for r in benchmark_cells(b))]
+
+
+def _percent(share: float | None) -> str:
+    return "n/a" if share is None else f"{100 * share:.1f} %"
