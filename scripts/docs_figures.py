@@ -3,10 +3,11 @@
     dmptools reproduce --out results/demo
     python scripts/docs_figures.py results/demo ../shared/data/amnist [results/reduced]
 
-(without a demo run, its two figures are left as they are).
+(without a demo run, its three figures are left as they are).
 
 demo-overlay.png (two s-MNIST test digits per class from the demo's Table 2.2 overlay),
-amnist-transfer-smnist.png (two held-out a-MNIST digits per class from its a-MNIST overlay),
+amnist-transfer-smnist.png and demo-real-handwriting.png (two real a-MNIST test digits per class
+written by the demo's s-MNIST-trained and natural-trained networks),
 natural-vs-amnist.png (real a-MNIST 3s and 5s above generated natural ones) and, given a reduced
 run, amnist-transfer-natural.png (the natural-trained network on the held-out a-MNIST digits) and
 sizes-vimednet-aldmp.png (Table 2.5's VIMEDNet at every test size).
@@ -44,8 +45,10 @@ def main(demo: Path, amnist: Path, reduced: Path | None = None) -> None:
         cv2.imwrite(str(OUT / "demo-overlay.png"), two_per_class(steps / "eval-cimednet-trajectory" / "overlay.png"),
                     png)
         cv2.imwrite(str(OUT / "amnist-transfer-smnist.png"), two_per_class(steps / "eval-amnist" / "overlay.png"), png)
+        cv2.imwrite(str(OUT / "demo-real-handwriting.png"),
+                    two_per_class(steps / "eval-amnist-natural" / "overlay.png"), png)
     else:
-        print(f"{demo} holds no demo run: demo-overlay.png and amnist-transfer-smnist.png left as they are")
+        print(f"{demo} holds no demo run: its three figures are left as they are")
     x, y = amnist_train_digit_images(amnist)
     rng = np.random.default_rng(0)
     real = {d: x[y == d][rng.choice((y == d).sum(), 12, replace=False)] for d in (3, 5)}

@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 import dmptools
 from dmptools.cli import app
 from dmptools.reproduce import ReproduceError, plan, reproduce
-from dmptools.reproduce.runner import Step, keys, run_plan
+from dmptools.reproduce.runner import Step, keys, order, run_plan
 
 
 def tables(md: str) -> list[list[list[str]]]:
@@ -197,3 +197,14 @@ def test_the_natural_transfer_target_is_judged_on_the_mean_over_seeds():
     assert natural_report(results([0.96, 0.94, 0.94, 0.94, 0.94]), sc, {}).held is False
     # the natural family must still read the s-MNIST family's digits
     assert natural_report(results([0.927, 0.970, 0.963, 0.942, 0.961], smnist=0.81), sc, {}).held is False
+
+
+def test_the_longest_chain_of_work_starts_first():
+    """A cheap dataset that a long training reads from goes before a costlier step that nothing reads."""
+    from dmptools.reproduce.runner import critical_chains
+
+    data = Step("data", "digits", {}, cost=0.2)
+    long = Step("train", "train", {"data": "@data/data.npz"}, cost=3.0)
+    alone = Step("alone", "judge", {}, cost=1.0)
+    chain = critical_chains(order([data, long, alone]))
+    assert chain == {"data": 3.2, "train": 3.0, "alone": 1.0}

@@ -113,7 +113,7 @@ def _train(name: str, data: str, sc: dict, model: str, loss: str, head: str = "d
 def _judge() -> Step:
     from dmptools.evaluation.legibility import judge_settings
 
-    return Step("legibility-judge", "judge", {"settings": judge_settings()}, cost=1.0)
+    return Step("legibility-judge", "judge", {"settings": judge_settings()}, cost=1.7)
 
 
 def _evaluate(name: str, run: str, data: str, sc: dict, legible: bool | None = None, sizes=()) -> Step:

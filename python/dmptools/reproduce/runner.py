@@ -117,6 +117,20 @@ def _worker_init(threads: int) -> None:
     torch.set_num_threads(threads)
 
 
+def critical_chains(steps: list[Step]) -> dict[str, float]:
+    """For each step, its cost plus that of the costliest chain of steps that read from it;
+    ``steps`` in ``order``."""
+    readers: dict[str, list[Step]] = {s.name: [] for s in steps}
+    for s in steps:
+        for d in s.deps:
+            if d in readers:
+                readers[d].append(s)
+    chain: dict[str, float] = {}
+    for s in reversed(steps):
+        chain[s.name] = s.cost + max((chain[r.name] for r in readers[s.name]), default=0.0)
+    return chain
+
+
 def _run_step(kind: str, config: dict, folder: str) -> tuple[dict, float]:
     from dmptools.reproduce.steps import KINDS
 
@@ -149,6 +163,7 @@ def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads:
         if not force and (r := finished(base / s.name, key[s.name])) is not None:
             results[s.name] = r
     todo = [s for s in steps if s.name not in results]
+    chain = critical_chains(steps)
     emit("plan", None, todo=todo, reused=len(results))
     if not todo:
         return results
@@ -160,7 +175,9 @@ def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads:
     try:
         while todo or running:
             ready = [s for s in todo if all(d in results or d in failed for d in s.deps)]
-            for s in sorted(ready, key=lambda s: -s.cost):  # the longest first: a shorter plan on few workers
+            # the longest chain of work first (a step's cost and that of the longest chain reading
+            # from it): a shorter plan on few workers, datasets of long trainings before short steps
+            for s in sorted(ready, key=lambda s: -chain[s.name]):
                 todo.remove(s)
                 if any(d in failed for d in s.deps):
                     failed[s.name] = "a step it reads from failed"
