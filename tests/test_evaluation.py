@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -124,7 +125,7 @@ def test_background_runs_write_in_the_digit_frame(tmp_path):
     assert old.frame == "image"
     for i in range(4):
         assert np.allclose(old.targets[i], ev.targets[i] + ev.offsets[i])
-        assert np.allclose(old.in_digit_frame(old.targets)[i], ev.targets[i])
+        assert np.allclose(old.targets[i] - old.offsets[i], ev.targets[i])
 
 
 def test_statistics_agree_with_scipy():
@@ -321,3 +322,46 @@ def test_a_predicted_dmp_is_drawn_over_its_own_duration():
     assert np.abs(paths[0] - demo).max() < 1.0
     # every path is the same as its rollout alone, whatever it was batched with
     np.testing.assert_array_equal(paths[1], spec.rollout(slow, 1201))
+
+
+AMNIST = Path(__file__).resolve().parents[2] / "shared" / "data" / "amnist"
+
+
+@pytest.mark.skipif(not (AMNIST / "images.npz").is_file(), reason="a-MNIST not available")
+def test_the_real_handwriting_benchmark(runs, tmp_path, small_classifier):
+    """On a gen-data amnist file: both groups, the template's error per sample in errors.csv (the
+    DTW of its template path), the paired Wilcoxon test on those columns, the ceiling as the judge's
+    read of the people's trajectories; the dissertation's augmented a-MNIST gets no benchmark."""
+    from dmptools.digits.amnist import import_amnist
+    from dmptools.evaluation.baseline import class_templates, template_paths
+    from dmptools.evaluation.evaluate import dtw_errors
+
+    _, r = runs
+    data = import_amnist(AMNIST, copies=1)
+    data.save(tmp_path / "a.npz")
+    s = evaluate_run(r["a"], tmp_path / "a.npz", threads=1, out=tmp_path / "ev", judge_cache=tmp_path / "judge.pt")
+    b = s["real_handwriting"]
+    held, train = b["groups"]["held-out"], b["groups"]["3-and-5"]
+    assert held["n"] == 4160 and abs(train["n"] - 156) <= 2
+    with open(tmp_path / "ev" / "errors.csv") as f:
+        rows = list(csv.DictReader(f))
+    net = np.array([float(x["dtw_error_px"]) for x in rows])
+    base = np.array([float(x["template_dtw_error_px"]) for x in rows])
+    labels = np.array([int(x["label"]) for x in rows])
+    mask = ~np.isin(labels, (3, 5))
+    assert held["baseline"]["mean"] == pytest.approx(base[mask].mean(), abs=1e-5)
+    assert held["baseline_over_network"] == pytest.approx(base[mask].mean() / net[mask].mean(), rel=1e-5)
+    assert held["wilcoxon"]["p"] == pytest.approx(stats.wilcoxon(net[mask], base[mask]).pvalue, rel=1e-3)
+    j = [int(x["index"]) for x in rows[:3]]
+    templates = class_templates(40)
+    direct = dtw_errors(template_paths(templates, data.images[j], data.labels[j]), [data.trajectories[k] for k in j],
+                        threads=1)
+    np.testing.assert_allclose(base[:3], direct, atol=1e-5)
+    judge = legibility.legibility_judge(tmp_path / "judge.pt")
+    read = legibility.read_as(judge, [data.trajectories[k] for k in np.asarray([int(x["index"]) for x in rows])[mask]])
+    assert held["ceiling"] == pytest.approx((read == labels[mask]).mean())
+    assert "## Real handwriting (a-MNIST)" in (tmp_path / "ev" / "report.md").read_text()
+    dissertation = import_amnist(AMNIST, copies=2, split_fractions=(0.7, 0.15, 0.15), train_digits_only=True)
+    dissertation.save(tmp_path / "d.npz")
+    s = evaluate_run(r["a"], tmp_path / "d.npz", legible=False, threads=1, out=tmp_path / "ev-d")
+    assert "real_handwriting" not in s

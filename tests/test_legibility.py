@@ -37,8 +37,8 @@ def test_the_judge_reads_generated_digits_it_never_saw(judge):
 
 @needs_amnist
 def test_the_judge_reads_nine_in_ten_of_the_peoples_own_held_out_trajectories(judge):
-    """The human ceiling (issue 19's criterion: at least 90 %; 92.5-93.4 % measured over three judge
-    seeds). The judge was trained on generated digits only: a-MNIST is only read here."""
+    """The human ceiling (issue 19's criterion: at least 90 %; 92.9-93.4 % measured over three judge
+    seeds, docs/evaluation.md). The judge was trained on generated digits only: a-MNIST is only read here."""
     model, _ = judge
     data = import_amnist(SOURCE, copies=1)
     held_out = np.flatnonzero(~np.isin(data.labels, (3, 5)))

@@ -182,8 +182,8 @@ def test_the_natural_transfer_target_is_judged_on_the_mean_over_seeds():
     sc = SCALES["reduced"]
 
     def results(natural_35: list[float], smnist: float = 0.98) -> dict:
-        res = {"eval-amnist": {"errors": {"overall": {"mean": 4.0, "std": 2.5, "n": 10}}},
-               "eval-amnist-natural": {"errors": {"overall": {"mean": 2.9, "std": 2.6, "n": 10}}}}
+        held_out = lambda m: {"real_handwriting": {"groups": {"held-out": {"network": {"mean": m, "std": 2.5}}}}}
+        res = {"eval-amnist": held_out(4.0), "eval-amnist-natural": held_out(2.9)}
         for style, accs in (("s-mnist", [0.5] * len(natural_35)), ("natural", natural_35)):
             for seed, a in zip(sc["transfer_seeds"], accs, strict=True):
                 res[f"classifier-transfer-{style}-{seed}"] = {
@@ -208,3 +208,22 @@ def test_the_longest_chain_of_work_starts_first():
     alone = Step("alone", "judge", {}, cost=1.0)
     chain = critical_chains(order([data, long, alone]))
     assert chain == {"data": 3.2, "train": 3.0, "alone": 1.0}
+
+
+def test_the_real_handwriting_targets_are_judged_on_the_held_out_digits():
+    """Each of the project's four targets can fail on its own; the 3s and 5s never decide."""
+    from dmptools.reproduce.experiments import real_targets
+
+    def result(mean=1.0, worst=1.9, ratio=2.1, legible=0.9, ceiling=0.93):
+        by_label = {str(d): {"mean": 1.0} for d in range(10)}
+        by_label["8"] = {"mean": worst}
+        by_label["3"] = {"mean": 5.0}  # a training digit: not a held-out one
+        group = {"network": {"mean": mean}, "baseline_over_network": ratio,
+                 "legible_over_ceiling": legible / ceiling}
+        return {"errors": {"by_label": by_label}, "real_handwriting": {"groups": {"held-out": group}}}
+
+    assert all(real_targets(result()).values())
+    for kw, key in ((dict(mean=1.3), "mean"), (dict(worst=2.2), "every digit"), (dict(ratio=1.3), "over template"),
+                    (dict(legible=0.8), "of ceiling")):
+        met = real_targets(result(**kw))
+        assert met[key] is False and sum(not v for v in met.values()) == 1, kw

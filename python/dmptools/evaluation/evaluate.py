@@ -48,10 +48,6 @@ class Evaluation:
         o = self.offsets[i] if self.frame == "digit" else 0.0
         return self.targets[i] + o, self.predicted[i] + o
 
-    def in_digit_frame(self, paths: list) -> list:
-        """Paths of this evaluation's frame in the digit image's own pixels (for legibility)."""
-        return list(paths) if self.frame == "digit" else [p - o for p, o in zip(paths, self.offsets)]
-
 
 def check_compatible(run: Run, data: DigitDataset) -> None:
     """The dataset's primitive must integrate like the run's and its images must fit the network."""

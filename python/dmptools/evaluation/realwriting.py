@@ -17,9 +17,11 @@ from dmptools.evaluation.stats import format_p, summarize
 GROUPS = {"held-out": "held-out digits (0, 1, 2, 4, 6, 7, 8, 9)", "3-and-5": "test 3s and 5s"}
 
 
-def is_amnist(manifest: dict) -> bool:
-    """Whether a dataset manifest is that of ``gen-data amnist``."""
-    return manifest.get("variant") == "a-mnist"
+def is_benchmark(manifest: dict) -> bool:
+    """Whether a dataset is the benchmark's: ``gen-data amnist`` with its test split of originals
+    (not the dissertation's a-MNIST of Table 2.2, ``train_digits_only``, whose test split holds
+    affine copies)."""
+    return manifest.get("variant") == "a-mnist" and not manifest.get("settings", {}).get("train_digits_only")
 
 
 def group_masks(labels: np.ndarray) -> dict[str, np.ndarray]:
@@ -27,17 +29,20 @@ def group_masks(labels: np.ndarray) -> dict[str, np.ndarray]:
     return {"held-out": ~train, "3-and-5": train}
 
 
-def baseline_errors(ev: Evaluation, threads: int = 0) -> np.ndarray:
-    """DTW error of the class template of each sample's true digit on its image (px)."""
+def baseline_errors(ev: Evaluation, threads: int = 0) -> tuple[np.ndarray, float]:
+    """DTW error of the class template of each sample's true digit on its image (px), and the pen
+    margin the templates were placed with (px)."""
     templates = class_templates(int(ev.images.shape[1]))
-    return dtw_errors(template_paths(templates, ev.images, ev.labels), ev.targets, threads=threads)
+    paths = template_paths(templates, ev.images, ev.labels)
+    return dtw_errors(paths, ev.targets, threads=threads), templates.margin
 
 
-def benchmark(ev: Evaluation, baseline: np.ndarray, reads: dict[str, np.ndarray] | None = None) -> dict:
+def benchmark(ev: Evaluation, baseline: np.ndarray, margin: float,
+              reads: dict[str, np.ndarray] | None = None) -> dict:
     """Per group: the run's and the baseline's DTW errors, their ratio, the paired Wilcoxon
     signed-rank test between them (the same digits), and with ``reads`` (what the judge read in
     each ``"predicted"`` and ``"test"`` path) the legible share, the human ceiling and their ratio."""
-    out = {"baseline": {"kind": "class template", **TEMPLATE}, "groups": {},
+    out = {"baseline": {"kind": "class template", **TEMPLATE, "margin_px": margin}, "groups": {},
            "baseline_by_label": {k: v["mean"] for k, v in summarize(baseline, ev.labels)["by_label"].items()}}
     for name, mask in group_masks(ev.labels).items():
         if not mask.any():

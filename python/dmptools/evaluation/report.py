@@ -87,7 +87,7 @@ def evaluate_run(run_dir: str | os.PathLike, data_path: str | os.PathLike, split
 def _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, threads, progress, total,
                    judge_cache) -> dict:
     n = len(data.indices(split))
-    real = realwriting.is_amnist(data.manifest) and split == "test"
+    real = realwriting.is_benchmark(data.manifest) and split == "test"
     if total:
         total(n * (1 + len(sizes)) + (n if legible else 0) + (n if real else 0))
     ev = evaluate(run, data, split, threads=threads, progress=progress)
@@ -101,8 +101,8 @@ def _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, th
         summary["legibility"] = _legibility(ev, reads)
     baseline = None
     if real:
-        baseline = realwriting.baseline_errors(ev, threads)
-        summary["real_handwriting"] = realwriting.benchmark(ev, baseline, reads)
+        baseline, margin = realwriting.baseline_errors(ev, threads)
+        summary["real_handwriting"] = realwriting.benchmark(ev, baseline, margin, reads)
         if progress:
             progress(n)
     by_size = {}

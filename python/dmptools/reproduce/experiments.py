@@ -188,7 +188,8 @@ REAL_TARGETS = {"mean_px": 1.2, "digit_px": 2.0, "of_ceiling": 0.9, "over_templa
 
 
 def _natural_run(sc: dict) -> list[Step]:
-    """The best real-handwriting recipe: the network trained on the natural family."""
+    """The project's recipe for real handwriting: the network trained on the natural family, one
+    writing direction per look (docs/results.md: the rounds that led to it, and their seeds)."""
     net = sc["nets"][-1]
     return [_digits("natural-one-way", "s-mnist", style="natural", one_way=True, n_per_digit=sc["per_digit"]),
             _train(f"train-{net}-trajectory-natural", "natural-one-way", sc, net, "trajectory")]
@@ -203,9 +204,8 @@ def amnist_steps(sc: dict, ctx: dict) -> list[Step]:
 
 
 def _held_out(e: dict) -> dict:
-    """The held-out digits' figures of an a-MNIST evaluation (the errors overall in older results)."""
-    g = e.get("real_handwriting", {}).get("groups", {}).get("held-out")
-    return g["network"] if g else e["errors"]["overall"]
+    """The network's errors on the held-out digits of a benchmark evaluation."""
+    return e["real_handwriting"]["groups"]["held-out"]["network"]
 
 
 def real_targets(e: dict) -> dict[str, bool]:
