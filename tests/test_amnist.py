@@ -113,3 +113,35 @@ def test_the_dissertations_a_mnist_has_its_own_test_share():
     assert np.allclose(share, (0.7, 0.15, 0.15), atol=0.02)
     with pytest.raises(ValueError, match="2 or 3 non-negative shares"):
         import_amnist(SOURCE, split_fractions=(0.7, 0.4))
+
+
+def test_table_2_2_can_split_by_copy_and_resample_to_one_timing():
+    """The two factors of the Table 2.2 experiment: copies of one image spread over the splits as
+    the dissertation split its samples, and the people's timing replaced by one common timing on
+    the same pen path."""
+    from dmptools.digits.amnist import COMMON_SAMPLES, import_amnist
+    from dmptools.digits.assemble import uniform_path
+
+    by_copy = import_amnist(SOURCE, copies=4, train_digits_only=True, split_by="copy")
+    codes = by_copy.split.reshape(-1, 4)
+    mixed = (codes.min(1) != codes.max(1)).mean()
+    assert mixed > 0.5  # most images have copies in two splits
+    share = np.bincount(by_copy.split, minlength=3) / len(by_copy)
+    assert np.allclose(share, (0.7, 0.15, 0.15), atol=0.01)
+    # a test copy has a training copy of its own image: the same trajectory under a mild affine map
+    assert ((codes == 2).any(1) & (codes == 0).any(1)).sum() > 100
+
+    human = import_amnist(SOURCE, copies=1, train_digits_only=True)
+    common = import_amnist(SOURCE, copies=1, train_digits_only=True, timing="common")
+    assert np.array_equal(human.split, common.split) and np.array_equal(human.images, common.images)
+    lengths = {len(t) for t in common.trajectories}
+    assert lengths == {COMMON_SAMPLES} and len({len(t) for t in human.trajectories}) > 50
+    for a, b in zip(human.trajectories[:50], common.trajectories[:50]):
+        assert np.abs(a[0] - b[0]).max() < 1e-4 and np.abs(a[-1] - b[-1]).max() < 1e-4  # same ends
+        dense = uniform_path(a, 4000)  # every common sample lies on the pen's path
+        assert np.linalg.norm(b[:, None] - dense[None], axis=2).min(1).max() < 0.1  # corners cut by 200 path points
+    assert common.manifest["settings"]["timing"] == "common"
+    with pytest.raises(ValueError, match="only for train_digits_only"):
+        import_amnist(SOURCE, split_by="copy")
+    with pytest.raises(ValueError, match="timing must be one of human, common"):
+        import_amnist(SOURCE, timing="fast")

@@ -166,6 +166,23 @@ def test_gen_data_amnist_says_what_is_wrong_with_the_source(tmp_path, case):
     assert out.read_bytes() == b"keep"
 
 
+@pytest.mark.parametrize("flags, message", [
+    (["--split-by", "copy"], "split_by='copy' is only for train_digits_only"),
+    (["--split-by", "sample", "--train-digits-only"], "split_by must be one of source, copy"),
+    (["--timing", "fast"], "timing must be one of human, common"),
+])
+def test_gen_data_amnist_refuses_bad_choices_before_reading(tmp_path, flags, message):
+    from typer.testing import CliRunner
+
+    from dmptools.cli import app
+
+    out = tmp_path / "out.npz"
+    src = _amnist_source(tmp_path, files={"image_7.json": _TRAJECTORY})
+    r = CliRunner().invoke(app, ["gen-data", "amnist", "--source", str(src), "--out", str(out), *flags])
+    assert r.exit_code == 2 and _squeeze(message) in _squeeze(r.output) and "Traceback" not in r.output, r.output
+    assert not out.exists()
+
+
 @pytest.mark.parametrize("scale", [1e300, 1e-300])
 def test_an_aldmp_fit_of_a_path_beyond_double_range_says_so(scale):
     from dmptools import ALDMP

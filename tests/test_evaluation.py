@@ -149,6 +149,42 @@ def test_statistics_agree_with_scipy():
         summarize([])
 
 
+def _nested_f(x, full, reduced):
+    """F and p of the nested least-squares models (dummy-coded): an independent route to ANOVA."""
+    rss = lambda X: ((x - X @ np.linalg.lstsq(X, x, rcond=None)[0]) ** 2).sum()
+    df1, df2 = full.shape[1] - reduced.shape[1], len(x) - full.shape[1]
+    f = (rss(reduced) - rss(full)) / df1 / (rss(full) / df2)
+    return f, stats.f.sf(f, df1, df2)
+
+
+def test_paired_and_two_way_tests_agree_with_least_squares():
+    from dmptools.evaluation.stats import paired_t_test, two_way_anova
+
+    rng = np.random.default_rng(1)
+    a, b = rng.normal(1.0, 0.3, 5), rng.normal(0.0, 0.1, 5)
+    r = paired_t_test(a + b, a)
+    ref = stats.ttest_rel(a + b, a)
+    assert (r["t"], r["p"], r["df"]) == (pytest.approx(ref.statistic), pytest.approx(ref.pvalue), 4)
+    # 2 x 3 levels, 3 replicates: a real effect of A and of the interaction, none of B
+    fa, fb = np.repeat([0, 1], 9), np.tile(np.repeat([0, 1, 2], 3), 2)
+    x = 1.5 * fa + 1.0 * ((fa == 1) & (fb == 2)) + rng.normal(0, 0.3, 18)
+    res = two_way_anova(x, fa, fb)
+    one = np.ones((18, 1))
+    A = np.where(fa == 1, 1.0, -1.0)[:, None]  # sum-to-zero coding: each term tested given all others
+    B = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])[fb]
+    AB = A * B
+    full = np.hstack([one, A, B, AB])
+    for key, reduced in (("a", np.hstack([one, B, AB])), ("b", np.hstack([one, A, AB])),
+                         ("interaction", np.hstack([one, A, B]))):
+        f, p = _nested_f(x, full, reduced)
+        assert res[key]["F"] == pytest.approx(f) and res[key]["p"] == pytest.approx(p)
+    assert res["a"]["p"] < 0.001 and res["interaction"]["df"] == 2 and res["df_error"] == 12
+    with pytest.raises(ValueError, match="balanced design"):
+        two_way_anova(x[:-1], fa[:-1], fb[:-1])
+    with pytest.raises(ValueError, match="same length"):
+        paired_t_test(a, b[:4])
+
+
 def test_compare_two_and_three_runs(runs, tmp_path):
     data_path, r = runs
     two = compare_runs([r["a"], r["b"]], data_path, out=tmp_path / "two", threads=1)

@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -227,3 +228,44 @@ def test_the_real_handwriting_targets_are_judged_on_the_held_out_digits():
                     (dict(legible=0.8), "of ceiling")):
         met = real_targets(result(**kw))
         assert met[key] is False and sum(not v for v in met.values()) == 1, kw
+
+
+def test_the_table_2_2_amnist_experiment_shares_seed_0_with_table_2_2_and_varies_the_rest():
+    from dmptools.reproduce.experiments import EXPERIMENTS, SCALES
+
+    sc, ctx = SCALES["reduced"], {"amnist": "amnist"}
+    steps = {s.name: s for s in EXPERIMENTS["table-2.2-amnist"].steps(sc, ctx)}
+    table = {s.name: s for s in EXPERIMENTS["table-2.2"].steps(sc, ctx)}
+    shared = set(steps) & set(table)
+    assert shared == {"amnist35", "train-cimednet-parameter-amnist35", "train-cimednet-trajectory-amnist35",
+                      "eval-cimednet-parameter-amnist35", "eval-cimednet-trajectory-amnist35"}
+    assert all(steps[n] == table[n] for n in shared)  # the same definition: run once
+    data = {n: s.config for n, s in steps.items() if s.kind == "amnist"}
+    assert {(c.get("split_by", "source"), c.get("timing", "human")) for c in data.values()} == {
+        ("source", "human"), ("source", "common"), ("copy", "human"), ("copy", "common")}
+    trains = [s.config for s in steps.values() if s.kind == "train"]
+    assert len(trains) == 4 * 2 * 3 and {c["seed"] for c in trains} == {0, 1, 2}
+    assert all(c["model"] == "cimednet" for c in trains)
+
+
+def test_the_table_2_2_amnist_report_names_the_factor_that_reverses_the_ordering():
+    """Synthetic seed means: the trajectory loss loses by 1 px wherever the people's timing is kept
+    and wins by 0.1 px under one common timing, whatever the split."""
+    from dmptools.reproduce.experiments import SCALES, _amnist35, _cell_runs, amnist_2x2_report
+
+    sc, ctx = SCALES["reduced"], {"amnist": "amnist"}
+    res, rng = {}, np.random.default_rng(0)
+    for split_by in ("source", "copy"):
+        for timing in ("human", "common"):
+            data = _amnist35(ctx, split_by, timing).name
+            for loss in ("parameter", "trajectory"):
+                for k in _cell_runs(sc, data, loss):
+                    gap = (1.0 if timing == "human" else -0.1) if loss == "trajectory" else 0.0
+                    res[k] = {"errors": {"overall": {"mean": 0.8 + gap + rng.normal(0, 0.01)}}}
+    s = amnist_2x2_report(res, sc, ctx)
+    assert s.held is None
+    assert "by source image, the people's timing: the parameter loss wins" in s.markdown
+    assert "by copy, one common timing: the trajectory loss wins" in s.markdown
+    assert "Factors that change the difference (p < 0.05): the timing." in s.markdown
+    (table,) = tables(s.markdown)
+    assert len(table) == 2 + 4 and all(r[5].startswith("t(2) = ") for r in table[2:])

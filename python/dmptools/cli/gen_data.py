@@ -92,6 +92,14 @@ def amnist(
     image_size: int = typer.Option(40, "--image-size", min=16, help="Image size in px."),
     copies: int = typer.Option(10, "--copies", min=1, help="Samples per training image (original + affine copies)."),
     seed: int = typer.Option(0, "--seed", min=0, help="Random seed of the augmentation and splits."),
+    train_digits_only: bool = typer.Option(False, "--train-digits-only", help=(
+        "Only digits 3 and 5, every split augmented: the dissertation's a-MNIST of Table 2.2.")),
+    split_by: str = typer.Option("source", "--split-by", help=(
+        "source: the copies of an image share its split; copy: each sample is split on its own, as the "
+        "dissertation did (only with --train-digits-only).")),
+    timing: str = typer.Option("human", "--timing", help=(
+        "human: the person's pen timing; common: every path redrawn in 101 samples (1 s) with the quintic "
+        "schedule of s-MNIST.")),
     preview: Path = typer.Option(None, "--preview", help="Also write a PNG grid of samples with trajectories."),
 ) -> None:
     """Import a-MNIST: digits 3 and 5 split 70 / 15 / 15 % by image (train and validation augmented), the
@@ -103,7 +111,8 @@ def amnist(
     _outputs(out, preview)
     with stage_progress() as progress:
         try:
-            data = import_amnist(source, image_size=image_size, copies=copies, seed=seed, progress=progress)
+            data = import_amnist(source, image_size=image_size, copies=copies, seed=seed, progress=progress,
+                                 train_digits_only=train_digits_only, split_by=split_by, timing=timing)
         except (FileNotFoundError, ValueError) as e:
             raise typer.BadParameter(str(e)) from e
         path = _save(data, out, progress)

@@ -15,8 +15,8 @@ def reproduce(
     scale: str = typer.Option("demo", "--scale", help="demo (minutes on 2 CPU cores), reduced (about 3 hours) "
                                                       "or full (the dissertation's counts: a GPU or a cluster)."),
     only: list[str] = typer.Option([], "--only", help="Run only this experiment (repeatable): table-2.1 ... "
-                                                      "table-2.5, amnist-transfer, natural-transfer, table-3.1, "
-                                                      "table-3.2, fig-3.10, fig-3.14 (docs/reproduce.md)."),
+                                                      "table-2.5, table-2.2-amnist, amnist-transfer, natural-transfer, "
+                                                      "table-3.1, table-3.2, fig-3.10, fig-3.14 (docs/reproduce.md)."),
     jobs: int = typer.Option(2, "--jobs", min=1, help="Steps run side by side, each in its own process."),
     threads: int = typer.Option(1, "--threads", min=1, help="Torch threads per job (one beats two per job here)."),
     force: bool = typer.Option(False, "--force", help="Redo every step, finished or not."),

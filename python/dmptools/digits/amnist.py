@@ -9,6 +9,12 @@ source image; train and validation images augmented to ``copies`` samples with t
 transforms of 2.5.1.1). All other digits form a held-out **test** set of real handwriting (split
 code 2) beside the test share of the 3s and 5s: never augmented, never to be used for training or
 tuning.
+
+Two choices of the import exist for Table 2.2's a-MNIST column (docs/results.md): ``split_by``
+"copy" splits the augmented samples themselves, so that copies of one image may land in training
+and test (the dissertation augments 1,170 images per digit to 11,700 and then splits samples), and
+``timing`` "common" resamples every pen path onto one timing, COMMON_SAMPLES samples with the
+quintic schedule of s-MNIST, instead of the person's own.
 """
 
 from __future__ import annotations
@@ -23,12 +29,15 @@ import cv2
 import numpy as np
 
 from dmptools.digits import render as R
-from dmptools.digits.assemble import Progress, assemble
+from dmptools.digits.assemble import Progress, assemble, uniform_path
 from dmptools.splits import assign_splits
 from dmptools.primitives import ALDMP, DMP
 
 TRAIN_DIGITS = (3, 5)
 SOURCE_SIZE = 28
+SPLIT_BY = ("source", "copy")
+TIMINGS = ("human", "common")
+COMMON_SAMPLES = 101  # 1 s at dt = 0.01: about the people's median for the 3s and 5s (104 and 101 samples)
 
 
 def read_trajectory(path: Path) -> tuple[int, int, np.ndarray]:
@@ -104,16 +113,25 @@ def rescale_points(points_xy: np.ndarray, source: int, size: int) -> np.ndarray:
     return points_xy * (size / source) - 0.5
 
 
+def common_timing(trajectory: np.ndarray, dt: float, n_samples: int = COMMON_SAMPLES) -> np.ndarray:
+    """The pen's path (pauses removed) drawn in ``n_samples`` samples with the quintic schedule of
+    s-MNIST: every trajectory gets the same timing, whatever the person's."""
+    return R.sample_trajectory(uniform_path(trajectory, 200), n_samples, dt)
+
+
 def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, copies: int = 10,
                   split_fractions: tuple[float, ...] = (0.7, 0.15, 0.15), seed: int = 0,
-                  progress: Progress | None = None, train_digits_only: bool = False):
+                  progress: Progress | None = None, train_digits_only: bool = False,
+                  split_by: str = "source", timing: str = "human"):
     """Reads a-MNIST from ``source`` and returns a DigitDataset (see the module docstring).
 
     Digits 3 and 5 are split by source image into ``split_fractions`` (train, validation[, test]);
     their train and validation images are augmented to ``copies`` samples. The test split holds the
     held-out digits and the test share of the 3s and 5s, all originals (the real-handwriting
     benchmark, docs/evaluation.md), except with ``train_digits_only``: only digits 3 and 5, every
-    split augmented as the dissertation's a-MNIST of Table 2.2.
+    split augmented as the dissertation's a-MNIST of Table 2.2. ``split_by`` and ``timing``: see the
+    module docstring; splitting by copy is only for ``train_digits_only`` (elsewhere it would put
+    copies of the benchmark's test images into training).
     ``progress(stage, done, total)`` follows the stages "reading" (files) and "fitting" (samples)."""
     source = Path(source)
     if not (source / "images.npz").is_file() or not (source / "trajectories").is_dir():
@@ -122,6 +140,13 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
         raise ValueError(f"copies must be >= 1, got {copies}")
     if len(split_fractions) not in (2, 3) or min(split_fractions) < 0 or abs(sum(split_fractions) - 1) > 1e-9:
         raise ValueError(f"split_fractions must be 2 or 3 non-negative shares summing to 1, got {split_fractions}")
+    if split_by not in SPLIT_BY:
+        raise ValueError(f"split_by must be one of {', '.join(SPLIT_BY)}, got {split_by!r}")
+    if timing not in TIMINGS:
+        raise ValueError(f"timing must be one of {', '.join(TIMINGS)}, got {timing!r}")
+    if split_by == "copy" and not train_digits_only:
+        raise ValueError("split_by='copy' is only for train_digits_only: it would put copies of the held-out test "
+                         "images into training")
     index, labels, images = read_images(source / "images.npz")
     row_of = {int(k): r for r, k in enumerate(index)}
     files = trajectory_files(source / "trajectories")
@@ -141,6 +166,8 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
         traj = resample(rescale_points(pts[:, :2], SOURCE_SIZE, image_size), repair_times(pts[:, 2]), dt)
         if len(traj) < 3:
             continue  # shorter than two time steps: nothing to fit
+        if timing == "common":
+            traj = common_timing(traj, dt)
         if len(traj) < dmp.min_demo_samples:
             # the fastest strokes (a few take 0.12 s) rest at their end up to the shortest duration
             # whose Euler rollout is stable, which DMP.fit requires
@@ -172,13 +199,20 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
             out_traj.append(tr)
             out_labels.append(label)
             split.append(code)
+    split = np.asarray(split, np.int8)
+    if split_by == "copy":  # every sample on its own: copies of one image spread over the splits
+        split = assign_splits(np.asarray(out_labels), fractions, np.random.default_rng([seed, 8]))
     manifest = {"variant": "a-mnist", "seed": seed, "source": str(source),
                 "settings": {"image_size": image_size, "dt": dt, "copies": copies, "train_digits": list(TRAIN_DIGITS),
-                             "split_fractions": list(split_fractions), "train_digits_only": train_digits_only},
+                             "split_fractions": list(split_fractions), "train_digits_only": train_digits_only,
+                             "split_by": split_by, "timing": timing,
+                             **({"common_samples": COMMON_SAMPLES} if timing == "common" else {})},
                 "held_at_the_end": int(held),
-                "note": ("split 2 (test) holds a share of the images of digits 3 and 5, augmented"
+                "note": ("split 2 (test) holds a share of the samples of digits 3 and 5: copies of images whose "
+                         "other copies are in training" if split_by == "copy" else
+                         "split 2 (test) holds a share of the images of digits 3 and 5, augmented"
                          if train_digits_only else
                          "split 2 (test) is real handwriting held out from training and tuning (originals): the "
                          "other digits, and a share of the 3s and 5s")}
-    return assemble(np.stack(out_images), np.asarray(out_labels, np.int64), out_traj, np.asarray(split, np.int8),
+    return assemble(np.stack(out_images), np.asarray(out_labels, np.int64), out_traj, split,
                     manifest, dmp, ALDMP(), progress=progress)

@@ -20,8 +20,10 @@ GROUPS = {"held-out": "held-out digits (0, 1, 2, 4, 6, 7, 8, 9)", "3-and-5": "te
 def is_benchmark(manifest: dict) -> bool:
     """Whether a dataset is the benchmark's: ``gen-data amnist`` with its test split of originals
     (not the dissertation's a-MNIST of Table 2.2, ``train_digits_only``, whose test split holds
-    affine copies)."""
-    return manifest.get("variant") == "a-mnist" and not manifest.get("settings", {}).get("train_digits_only")
+    affine copies) and with the people's own timing."""
+    settings = manifest.get("settings", {})
+    return (manifest.get("variant") == "a-mnist" and not settings.get("train_digits_only")
+            and settings.get("timing", "human") == "human")
 
 
 def group_masks(labels: np.ndarray) -> dict[str, np.ndarray]:

@@ -1,5 +1,6 @@
-"""Statistics of DTW errors (2.5.3): summaries, the two-sample t-test of Table 2.2, and one-way
-ANOVA with Tukey's honestly significant difference of Table 2.3, from ``scipy.stats``."""
+"""Statistics of DTW errors (2.5.3): summaries, the two-sample t-test of Table 2.2, one-way
+ANOVA with Tukey's honestly significant difference of Table 2.3, from ``scipy.stats``; and for
+replicated experiments (training seeds) the paired t-test and a balanced two-way ANOVA."""
 
 from __future__ import annotations
 
@@ -58,6 +59,49 @@ def anova_tukey(groups: Mapping[str, Sequence[float]]) -> dict:
     return {"test": "one-way ANOVA + Tukey HSD", "F": float(f.statistic), "df_between": len(data) - 1,
             "df_within": n_total - len(data), "p": float(f.pvalue),
             "means": {n: float(d.mean()) for n, d in zip(names, data)}, "pairs": pairs}
+
+
+def paired_t_test(a, b) -> dict:
+    """Paired t-test of a against b (the same items, e.g. one training seed each): t, df = n - 1, p."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if a.shape != b.shape or a.ndim != 1 or len(a) < 2:
+        raise ValueError(f"a paired t-test needs two 1-D arrays of the same length >= 2, got {a.shape} and {b.shape}")
+    r = stats.ttest_rel(a, b)
+    return {"test": "paired t-test", "t": float(r.statistic), "df": int(len(a) - 1), "p": float(r.pvalue),
+            "mean_difference": float((a - b).mean())}
+
+
+def two_way_anova(values, a, b) -> dict:
+    """Two-way ANOVA with interaction of a balanced design: ``values`` (n,) with factor levels ``a``
+    and ``b`` (n,), the same number (>= 2) of replicates in every cell. F, degrees of freedom and p
+    for each factor and their interaction (sums of squares of the cell means; in a balanced design
+    the order of the factors does not matter)."""
+    x = np.asarray(values, dtype=np.float64)
+    a, b = np.asarray(a), np.asarray(b)
+    if x.ndim != 1 or a.shape != x.shape or b.shape != x.shape:
+        raise ValueError(f"values and both factors must be 1-D of one length, got {x.shape}, {a.shape}, {b.shape}")
+    la, lb = np.unique(a), np.unique(b)
+    counts = {(i, j): int(((a == i) & (b == j)).sum()) for i in la for j in lb}
+    r = set(counts.values())
+    if len(la) < 2 or len(lb) < 2 or len(r) != 1 or min(r) < 2:
+        raise ValueError(f"a balanced design with >= 2 levels per factor and >= 2 replicates per cell is needed, got "
+                         f"cells {counts}")
+    r = r.pop()
+    grand = x.mean()
+    ma = np.array([x[a == i].mean() for i in la])
+    mb = np.array([x[b == j].mean() for j in lb])
+    cell = np.array([[x[(a == i) & (b == j)].mean() for j in lb] for i in la])
+    ss = {"a": r * len(lb) * ((ma - grand) ** 2).sum(), "b": r * len(la) * ((mb - grand) ** 2).sum(),
+          "interaction": r * ((cell - ma[:, None] - mb[None, :] + grand) ** 2).sum()}
+    df = {"a": len(la) - 1, "b": len(lb) - 1, "interaction": (len(la) - 1) * (len(lb) - 1)}
+    fitted = cell[np.searchsorted(la, a), np.searchsorted(lb, b)]
+    df_error = len(x) - len(la) * len(lb)
+    ms_error = ((x - fitted) ** 2).sum() / df_error
+    out = {"test": "two-way ANOVA with interaction", "df_error": df_error}
+    for k in ss:
+        f = ss[k] / df[k] / ms_error if ms_error > 0 else np.inf
+        out[k] = {"F": float(f), "df": df[k], "p": float(stats.f.sf(f, df[k], df_error))}
+    return out
 
 
 def format_p(p: float) -> str:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dmptools.evaluation.realwriting import HEADER, benchmark_cells
-from dmptools.evaluation.stats import format_p
+from dmptools.evaluation.stats import format_p, paired_t_test, two_way_anova
 from dmptools.reproduce.runner import Step
 from dmptools.training.config import TrainConfig
 
@@ -33,11 +33,13 @@ SCALES: dict[str, dict] = {
     "reduced": {"per_digit": 1000, "epochs": 100, "pretrain": 50, "patience": 60, "nets": ("imednet", "cimednet"),
                 "legible": True, "amnist_column": True, "noise_per_digit": 300, "per_digit_0689": 1000,
                 "bg_per_digit": 500, "bg_per_digit_0689": 1000, "bg_epochs": 40, "cimednet_sizes": (60, 80),
-                "eval_sizes": SIZES, "transfer_per_digit": 2000, "transfer_seeds": (0, 1, 2, 3, 4), **_CH3},
+                "eval_sizes": SIZES, "transfer_per_digit": 2000, "transfer_seeds": (0, 1, 2, 3, 4),
+                "seeds_2_2": (0, 1, 2), **_CH3},
     "full": {"per_digit": 2000, "epochs": 1000, "pretrain": 100, "patience": 60, "nets": ("imednet", "cimednet"),
              "legible": True, "amnist_column": True, "noise_per_digit": 300, "per_digit_0689": 5000,
              "bg_per_digit": 2000, "bg_per_digit_0689": 5000, "bg_epochs": 1000, "cimednet_sizes": (60, 80, 120),
-             "eval_sizes": SIZES, "transfer_per_digit": 2000, "transfer_seeds": (0, 1, 2, 3, 4), **_CH3},
+             "eval_sizes": SIZES, "transfer_per_digit": 2000, "transfer_seeds": (0, 1, 2, 3, 4),
+             "seeds_2_2": (0, 1, 2), **_CH3},
 }
 PUBLIC_SCALES = ("demo", "reduced", "full")  # "test" is for the test suite only
 
@@ -139,9 +141,7 @@ def table_2_2_steps(sc: dict, ctx: dict) -> list[Step]:
     steps = [_smnist(sc), *([_judge()] if sc["legible"] else [])]
     for data in _datasets_2_2(sc, ctx):
         if data == "amnist35":
-            steps.append(Step("amnist35", "amnist", {"source": str(ctx["amnist"]), "image_size": 40, "copies": 10,
-                                                     "split_fractions": [0.7, 0.15, 0.15], "train_digits_only": True},
-                              cost=1.0))
+            steps.append(_amnist35(ctx, "source", "human"))
         n = 7 * sc["per_digit"] if data == "smnist" else 7300
         for net in sc["nets"]:
             runs = []
@@ -180,6 +180,93 @@ def table_2_2_report(res: dict, sc: dict, ctx: dict) -> Section:
     md = "\n".join([*lines, "", f"s-MNIST test trajectories blue, {NET_TITLES[sc['nets'][-1]]} with the trajectory "
                     "loss red:", "", f"![overlay]({fig})"])
     return Section(md, held, "the trajectory loss (2.36) beats the parameter loss (2.35), p < 0.001")
+
+
+# Table 2.2's a-MNIST column, 2 x 2: split by source image (dmptools) or by copy (the dissertation's
+# samples), the people's timing or one common timing; CIMEDNet with both losses, a training seed each.
+SPLITS_2_2 = {"source": "by source image", "copy": "by copy"}
+TIMINGS_2_2 = {"human": "the people's timing", "common": "one common timing"}
+
+
+def _amnist35(ctx: dict, split_by: str, timing: str) -> Step:
+    """The dissertation's a-MNIST (digits 3 and 5, every split augmented to 10 copies); the cell by
+    source image with the people's timing is Table 2.2's own dataset."""
+    cfg = {"source": str(ctx["amnist"]), "image_size": 40, "copies": 10, "split_fractions": [0.7, 0.15, 0.15],
+           "train_digits_only": True}
+    if (split_by, timing) == ("source", "human"):
+        return Step("amnist35", "amnist", cfg, cost=1.0)
+    return Step(f"amnist35-{split_by}-{timing}", "amnist", {**cfg, "split_by": split_by, "timing": timing}, cost=1.0)
+
+
+def _cell_runs(sc: dict, data: str, loss: str) -> list[str]:
+    """The evaluation steps of one cell and loss, a training seed each (seed 0 is Table 2.2's run)."""
+    net = sc["nets"][-1]
+    return [f"eval-{net}-{loss}-{data}" + (f"-seed{s}" if s else "") for s in sc["seeds_2_2"]]
+
+
+def amnist_2x2_steps(sc: dict, ctx: dict) -> list[Step]:
+    net = sc["nets"][-1]
+    steps = []
+    for split_by in SPLITS_2_2:
+        for timing in TIMINGS_2_2:
+            d = _amnist35(ctx, split_by, timing)
+            steps.append(d)
+            for loss in ("parameter", "trajectory"):
+                for seed, ev in zip(sc["seeds_2_2"], _cell_runs(sc, d.name, loss)):
+                    run = ev.replace("eval-", "train-", 1)
+                    steps += [_train(run, d.name, sc, net, loss, samples=7300, **({"seed": seed} if seed else {})),
+                              _evaluate(ev, run, f"@{d.name}/data.npz", sc, legible=False)]
+    return steps
+
+
+def amnist_2x2_report(res: dict, sc: dict, ctx: dict) -> Section:
+    net = NET_TITLES[sc["nets"][-1]]
+    seeds = sc["seeds_2_2"]
+    lines = [f"{net} on the dissertation's a-MNIST (digits 3 and 5, 10 copies of each image), the same "
+             f"data for both losses and training seeds {', '.join(map(str, seeds))} per cell. DTW error on each "
+             "cell's own test split, mean ± standard deviation over the seeds' means; the difference is trajectory "
+             "minus parameter loss (negative: the trajectory loss wins), tested paired by seed:", "",
+             "| split | timing | parameter loss (2.35) | trajectory loss (2.36) | difference | paired t-test |",
+             "|---|---|---|---|---|---|"]
+    diffs, fa, fb, cells = [], [], [], {}
+    for split_by, split_name in SPLITS_2_2.items():
+        for timing, timing_name in TIMINGS_2_2.items():
+            data = _amnist35(ctx, split_by, timing).name
+            m = {loss: [res[k]["errors"]["overall"]["mean"] for k in _cell_runs(sc, data, loss)]
+                 for loss in ("parameter", "trajectory")}
+            d = [t - p for p, t in zip(m["parameter"], m["trajectory"])]
+            test = paired_t_test(m["trajectory"], m["parameter"]) if len(seeds) > 1 else None
+            cells[split_by, timing] = (statistics.fmean(d), test)
+            diffs += d
+            fa += [split_by] * len(d)
+            fb += [timing] * len(d)
+            sd = lambda v: statistics.stdev(v) if len(v) > 1 else 0.0
+            lines.append(f"| {split_name} | {timing_name} | " + " | ".join(
+                _pm(statistics.fmean(v), sd(v)) for v in (m["parameter"], m["trajectory"], d)) + " | " +
+                (f"t({test['df']}) = {test['t']:.2f}, {format_p(test['p'])}" if test else "n/a") + " |")
+    if len(seeds) > 1:
+        a = two_way_anova(diffs, fa, fb)
+        lines += ["", f"Two-way ANOVA of the difference (df error {a['df_error']}): split F({a['a']['df']}, "
+                  f"{a['df_error']}) = {a['a']['F']:.2f}, {format_p(a['a']['p'])}; timing F({a['b']['df']}, "
+                  f"{a['df_error']}) = {a['b']['F']:.2f}, {format_p(a['b']['p'])}; interaction "
+                  f"F = {a['interaction']['F']:.2f}, {format_p(a['interaction']['p'])}.", "", _verdict_2x2(cells, a)]
+    return Section("\n".join(lines), None, "which factor reverses Table 2.2's a-MNIST ordering (an explanation; "
+                   "the dissertation states no claim to check)")
+
+
+def _verdict_2x2(cells: dict, anova: dict) -> str:
+    """Which cells the trajectory loss wins or loses with p < 0.05, and which factor moves the difference."""
+    def side(c):
+        mean, t = cells[c]
+        if t["p"] >= 0.05:
+            return "no significant difference (a tendency at most)"
+        return "the trajectory loss wins" if mean < 0 else "the parameter loss wins"
+
+    out = ["; ".join(f"{SPLITS_2_2[c[0]]}, {TIMINGS_2_2[c[1]]}: {side(c)}" for c in cells) + "."]
+    moved = [name for key, name in (("a", "the split"), ("b", "the timing")) if anova[key]["p"] < 0.05]
+    out.append(("Factors that change the difference (p < 0.05): " + " and ".join(moved) + ".") if moved else
+               "Neither factor changes the difference at p < 0.05.")
+    return " ".join(out)
 
 
 AMNIST_TEST = {"image_size": 40, "copies": 1, "split_fractions": [0.7, 0.15, 0.15]}  # originals in test
@@ -634,6 +721,8 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
                table_2_4_report),
     Experiment("table-2.5", "Table 2.5: input images of every size, normalized AL-DMPs and time scaling", CH2,
                table_2_5_steps, table_2_5_report),
+    Experiment("table-2.2-amnist", "Table 2.2 on a-MNIST, 2 x 2: split by source image or by copy, the people's "
+               "timing or one common timing", ("reduced", "full"), amnist_2x2_steps, amnist_2x2_report, needs="amnist"),
     Experiment("amnist-transfer", "Real handwriting: networks trained on generated digits write held-out a-MNIST "
                "digits", ALL, amnist_steps, amnist_report, needs="amnist"),
     Experiment("natural-transfer", "Natural-handwriting digits: training that transfers to real handwriting",

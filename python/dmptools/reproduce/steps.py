@@ -28,7 +28,8 @@ def amnist(cfg: dict, out: Path) -> dict:
 
     shares = {"split_fractions": tuple(cfg["split_fractions"])} if "split_fractions" in cfg else {}
     data = import_amnist(cfg["source"], image_size=cfg.get("image_size", 40), copies=cfg.get("copies", 1),
-                         train_digits_only=cfg.get("train_digits_only", False), **shares)
+                         train_digits_only=cfg.get("train_digits_only", False), split_by=cfg.get("split_by", "source"),
+                         timing=cfg.get("timing", "human"), **shares)
     data.save(out / "data.npz")
     return {"samples": len(data)}
 
