@@ -278,6 +278,25 @@ def test_find_sheet_in_a_photo():
         find_sheet(np.zeros((100, 100), np.float32), 40)
 
 
+def test_a_photographed_digit_becomes_the_network_input_it_came_from():
+    """Grey paper and dark ink of any size back to white ink on black paper at the network's size;
+    a photo of a digit that fills only part of a wide page keeps its aspect."""
+    from dmptools.evaluation.images import photograph
+
+    digit = generate_digits(DigitSettings(digits=(4,), n_per_digit=1, seed=5)).images[0]
+    rng = np.random.default_rng(0)
+    for size in ((64, 64), (333, 333), (640, 640)):
+        photo = photograph(digit, size, rng)
+        assert photo.dtype == np.uint8 and photo.shape == size and np.median(photo) > 150  # light paper
+        x = network_input(photo.astype(np.float32) / 255, 40, False)
+        assert x.shape == (40, 40) and np.median(x) < 0.05 and x.max() == pytest.approx(1.0)
+        assert np.corrcoef(x.ravel(), digit.ravel())[0, 1] > 0.9, size
+    wide = network_input(photograph(digit, (100, 300), rng).astype(np.float32) / 255, 40, False)
+    third = cv2.resize(digit, (14, 14), interpolation=cv2.INTER_AREA)  # the digit is a third of the page's width
+    assert np.corrcoef(wide[13:27, 13:27].ravel(), third.ravel())[0, 1] > 0.8
+    assert wide[:, :10].max() < 0.1 and wide[:, -10:].max() < 0.1
+
+
 def test_predict_from_image_files(runs, tmp_path):
     data_path, r = runs
     data = generate_digits(DigitSettings(digits=(2,), n_per_digit=2, seed=3))
@@ -332,7 +351,8 @@ def test_image_conversion():
     x = ink_on_dark(img)
     assert x[15, 25] == pytest.approx(0.9) and x[0, 0] == pytest.approx(0.1)
     sq = network_input(img, 40, variable_size=False)
-    assert sq.shape == (40, 40) and sq[0, 0] == pytest.approx(0.1, abs=1e-6)
+    # padded with the paper's level, then paper 0 and ink 1 (grey paper and ink of a photo stretched)
+    assert sq.shape == (40, 40) and sq[0, 0] == pytest.approx(0.0, abs=1e-6) and sq[20, 20] == pytest.approx(1.0)
     assert network_input(img, 40, variable_size=True).shape == (30, 50)
     with pytest.raises(ImageError, match="no image file"):
         read_grey("/nonexistent.png")

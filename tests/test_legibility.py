@@ -108,3 +108,42 @@ def test_a_saved_judge_loads_without_pickle(judge):
     _, cache = judge
     saved = torch.load(cache, map_location="cpu", weights_only=True)
     assert saved["meta"] == legibility.judge_settings()
+
+
+@needs_amnist
+def test_eval_predict_writes_photographed_real_digits_the_judge_reads(judge, tmp_path):
+    """Issue 19: held-out real digits photographed as a phone would (dark ink on grey paper lit
+    unevenly, blur, noise, any size from 64 to 640 px) and given to ``eval predict`` come back as
+    movements the judge reads as the digit, as often as from the clean images. A small network of
+    the project's recipe (natural family, one way; 300 per class, 40 epochs) reads about 70 % of
+    both (scripts/photographed_digits.py: 84 % with the reduced recipe)."""
+    import cv2
+
+    from dmptools.evaluation.images import photograph
+    from dmptools.evaluation.predict import predict_images, trajectory
+    from dmptools.training import TrainConfig, load_run, train
+
+    model, _ = judge
+    data_path = tmp_path / "natural.npz"
+    generate_digits(DigitSettings(style="natural", one_way=True, n_per_digit=300, seed=0)).save(data_path)
+    train(TrainConfig(data=str(data_path), model="cimednet", loss="trajectory", epochs=40, pretrain_epochs=20,
+                      threads=1), tmp_path / "run")
+    run = load_run(tmp_path / "run")
+    real = import_amnist(SOURCE, copies=1)
+    rng = np.random.default_rng(7)
+    held = np.flatnonzero(~np.isin(real.labels, (3, 5)))
+    idx = np.sort(np.concatenate([rng.choice(held[real.labels[held] == d], 20, replace=False)
+                                  for d in np.unique(real.labels[held])]))
+    files = []
+    for j in idx:
+        h, w = (int(rng.integers(64, 641)),) * 2
+        files.append(tmp_path / f"digit_{j}.{'jpg' if j % 2 else 'png'}")
+        assert cv2.imwrite(str(files[-1]), photograph(real.images[j], (h, w), rng))
+    predict_images(tmp_path / "run", files, tmp_path / "out")
+    photo = [np.loadtxt(tmp_path / "out" / f"{f.stem}.csv", delimiter=",", skiprows=1)[:, 1:] for f in files]
+    clean = [trajectory(run.spec, p, 3.0)[1] for p in run.predict(real.images[idx])]
+    labels = real.labels[idx]
+    read_photo = (legibility.read_as(model, photo) == labels).mean()
+    read_clean = (legibility.read_as(model, clean) == labels).mean()
+    assert read_photo >= 0.55 and read_photo >= read_clean - 0.08, (read_photo, read_clean)
+    assert np.median(dtw_errors(photo, clean, threads=1)) < 0.3  # the photo gives the clean image's movement

@@ -28,3 +28,25 @@ def test_the_transfer_figures_are_the_counts_of_what_each_digit_was_read_as():
     sm = np.array([r["smnist_read_as"][str(d)] for d in range(10)])
     assert r["smnist_test"] == pytest.approx(np.trace(sm) / sm.sum())
     assert r["smnist_test"] > 0.5  # trained on its own family, far above chance (0.1)
+
+
+def test_the_held_out_check_reads_every_real_digit_and_the_copies_gen_data_amnist_makes(monkeypatch):
+    from dmptools.digits.amnist import import_amnist
+    from dmptools.evaluation import transfer
+
+    index, labels, images = transfer.read_images(SOURCE / "images.npz")
+    data = import_amnist(SOURCE, copies=3, train_digits_only=True)
+    first = int(np.flatnonzero(np.isin(labels, (3, 5)))[0])  # the import's first image
+    own = transfer.affine_copies(transfer.source_image(images[first], 40)[None], index[first:first + 1], 2)
+    assert np.allclose(own, data.images[1:3], atol=1e-6)  # its copies 1 and 2
+
+    torch.set_num_threads(1)
+    monkeypatch.setitem(transfer.PROTOCOL, "epochs", 1)
+    r = transfer.held_out_transfer("s-mnist", SOURCE, seed=0, copies=1, n_per_digit=50)
+    counts = np.bincount(labels, minlength=10)
+    held = [d for d in range(10) if d not in (3, 5)]
+    for name in ("originals", "affine"):
+        by = r[name]["by_digit"]
+        assert set(by) == {str(d) for d in range(10)} and all(0 <= v <= 1 for v in by.values())
+        assert r[name]["held_out"] == pytest.approx(sum(by[str(d)] * counts[d] for d in held) / counts[held].sum())
+        assert r[name]["3_5"] == pytest.approx((by["3"] * counts[3] + by["5"] * counts[5]) / (counts[3] + counts[5]))

@@ -3,8 +3,13 @@
 The networks were trained on white ink on dark paper with values in [0, 1]. An image file is
 read as grey levels in [0, 1]; if its border (the paper) is brighter than its middle, it is
 inverted, so dark ink on white paper becomes white on dark. A fixed-input network gets the image
-padded to a square with the paper's grey level and resized to its input size (area averaging);
-a variable-input network takes it at its own size.
+padded to a square with the paper's grey level, resized to its input size (area averaging) and
+stretched so that the paper is 0 and the ink 1 (a photo's paper is grey, its ink not black); a
+variable-input network takes it as it is (it was trained on textured backgrounds, whose level is
+part of what it learnt).
+
+``photograph`` makes the kind of picture a phone takes of a digit on paper (for tests and
+``scripts/photographed_digits.py``).
 
 ``find_sheet`` follows 2.5.8: Canny edges, the largest four-sided contour, a perspective warp of
 that quadrilateral to a square, then Otsu thresholding and a dilation so that the ink reads as
@@ -87,9 +92,22 @@ def _order_corners(q: np.ndarray) -> np.ndarray:
     return np.float32([q[np.argmin(s)], q[np.argmin(d)], q[np.argmax(s)], q[np.argmax(d)]])
 
 
+def stretch(img: np.ndarray) -> np.ndarray:
+    """Paper (the border's median) to 0 and ink (the 99.5th percentile) to 1, clipped; an image
+    without ink above its paper is left as it is."""
+    h, w = img.shape
+    b = max(1, min(h, w) // 10)
+    paper = float(np.median(np.concatenate([img[:b].ravel(), img[-b:].ravel(), img[:, :b].ravel(),
+                                            img[:, -b:].ravel()])))
+    ink = float(np.percentile(img, 99.5))
+    if ink - paper < 0.05:
+        return img.astype(np.float32)
+    return np.clip((img - paper) / (ink - paper), 0.0, 1.0).astype(np.float32)
+
+
 def network_input(img: np.ndarray, image_size: int, variable_size: bool) -> np.ndarray:
     """White ink on dark at the network's scale: resized to ``image_size`` for a fixed-input
-    network, as it is for a variable-input one."""
+    network (paper 0, ink 1), as it is for a variable-input one."""
     img = ink_on_dark(img)
     if variable_size:
         return img.astype(np.float32)
@@ -101,4 +119,24 @@ def network_input(img: np.ndarray, image_size: int, variable_size: bool) -> np.n
         square[(side - h) // 2 : (side - h) // 2 + h, (side - w) // 2 : (side - w) // 2 + w] = img
         img = square
     interp = cv2.INTER_AREA if max(img.shape) > image_size else cv2.INTER_LINEAR
-    return cv2.resize(img, (image_size, image_size), interpolation=interp).astype(np.float32)
+    return stretch(cv2.resize(img, (image_size, image_size), interpolation=interp))
+
+
+def photograph(digit: np.ndarray, size: tuple[int, int], rng: np.random.Generator) -> np.ndarray:
+    """A white-on-black digit image (values in [0, 1]) as a phone photo of dark ink on light paper:
+    scaled to ``size`` = (height, width) (the digit's frame centred, the rest paper), grey paper
+    (0.75-0.95) lit unevenly (+-5 % across the page), ink 0.05-0.3, a blur of about a hundredth of
+    the size and sensor noise (std 0.02); uint8."""
+    h, w = size
+    side = min(h, w)
+    up = cv2.resize(digit.astype(np.float32), (side, side), interpolation=cv2.INTER_CUBIC)
+    page = np.zeros((h, w), np.float32)
+    page[(h - side) // 2 : (h - side) // 2 + side, (w - side) // 2 : (w - side) // 2 + side] = np.clip(up, 0, 1)
+    paper, ink = rng.uniform(0.75, 0.95), rng.uniform(0.05, 0.3)
+    grey = paper - (paper - ink) * page
+    yy, xx = np.mgrid[0:h, 0:w] / max(h, w)
+    angle = rng.uniform(0, 2 * np.pi)
+    grey = grey * (1 + 0.05 * ((xx - 0.5) * np.cos(angle) + (yy - 0.5) * np.sin(angle)) * 2)
+    grey = cv2.GaussianBlur(grey.astype(np.float32), (0, 0), max(0.5, side / 100))
+    grey = grey + rng.normal(0, 0.02, grey.shape)
+    return np.clip(np.round(grey * 255), 0, 255).astype(np.uint8)

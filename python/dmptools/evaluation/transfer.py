@@ -1,9 +1,11 @@
 """Does synthetic training transfer to real handwriting? The digit classifier of section 2.4.2
 trained on generated digits, measured on real a-MNIST images of digits 3 and 5.
 
-Only digits 3 and 5 are read: they are the dissertation's a-MNIST training digits, on which a
-generator may be tuned. The other eight a-MNIST digits are a held-out test that this check never
-looks at (docs/datasets.md).
+``classifier_transfer`` reads only digits 3 and 5: they are the dissertation's a-MNIST training
+digits, on which a generator may be tuned. The other eight a-MNIST digits are a held-out test that
+it never looks at (docs/datasets.md). ``held_out_transfer`` is the test: the same classifier on
+every real digit, the originals and affine copies as ``gen-data amnist`` makes them; run it on
+seeds never used in tuning, and never tune on it.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dmptools.digits import render as R
 from dmptools.digits.amnist import TRAIN_DIGITS, read_images, source_image
 from dmptools.digits.generate import DigitSettings, generate_digits
 from dmptools.nets.classifier import DigitClassifier, predict, train_classifier
@@ -57,4 +60,31 @@ def classifier_transfer(style: str, amnist: str | os.PathLike, seed: int = 0,
     out["amnist_read_as"] = {str(d): np.bincount(real_pred[real_labels == d], minlength=10).tolist()
                              for d in TRAIN_DIGITS}
     out["smnist_read_as"] = {str(d): np.bincount(sm_pred[sm_labels == d], minlength=10).tolist() for d in range(10)}
+    return out
+
+
+def affine_copies(images: np.ndarray, index: np.ndarray, copies: int, seed: int = 0) -> np.ndarray:
+    """``copies`` affine copies of each image (copies 1 .. copies of ``gen-data amnist``: the maps of
+    2.5.1.1 drawn from [seed, MNIST index, copy]), (len(images) * copies, H, W) image by image."""
+    c = (images.shape[1] - 1) / 2
+    return np.stack([R.apply_affine_image(R.random_affine(np.random.default_rng([seed, int(k), j]), (c, c)), img)
+                     for img, k in zip(images, index) for j in range(1, copies + 1)])
+
+
+def held_out_transfer(style: str, amnist: str | os.PathLike, seed: int, copies: int = 5,
+                      n_per_digit: int = PROTOCOL["n_per_digit"], image_size: int = 40) -> dict:
+    """The PROTOCOL classifier of ``style`` digits on every real a-MNIST digit: the 3s and 5s and
+    the held-out digits, each as originals and as ``copies`` affine copies per image. Accuracies,
+    overall and per digit."""
+    clf, n_train = protocol_classifier(style, seed, n_per_digit, image_size)
+    index, labels, images = read_images(Path(amnist) / "images.npz")
+    x = np.stack([source_image(a, image_size) for a in images])
+    sets = {"originals": (x, labels), "affine": (affine_copies(x, index, copies), np.repeat(labels, copies))}
+    out = {"style": style, "seed": seed, "train_images": n_train, "copies": copies}
+    for name, (imgs, lab) in sets.items():
+        pred = predict(clf, imgs)
+        right = pred == lab
+        train = np.isin(lab, TRAIN_DIGITS)
+        out[name] = {"3_5": float(right[train].mean()), "held_out": float(right[~train].mean()),
+                     "by_digit": {str(d): float(right[lab == d].mean()) for d in np.unique(lab)}}
     return out
