@@ -57,15 +57,24 @@ def test_every_loss_lowers_the_validation_loss(small, tmp_path, head, loss):
 
 
 def test_trajectory_finetuning_beats_the_parameter_loss(tmp_path):
-    """H2 (Table 2.2): parameter pretraining then the trajectory loss (2.36) gives a lower pixel
-    error than the parameter loss (2.35) alone, for the same total epochs and seed."""
+    """H2 (Table 2.2) as the dissertation measures it: parameter pretraining then the trajectory loss
+    (2.36) gives a lower DTW error on the test digits than the parameter loss (2.35) alone, for the
+    same total epochs and seed; paired over the same test digits."""
+    from scipy import stats
+
+    from dmptools.digits import load_dataset
+    from dmptools.evaluation import evaluate
+    from dmptools.training import load_run
+
     data = tmp_path / "h2.npz"
     generate_digits(DigitSettings(n_per_digit=100, seed=0)).save(data)
     errors = {}
     for pre, loss in ((0, "parameter"), (20, "trajectory")):
         cfg = TrainConfig(data=str(data), model="cimednet", loss=loss, epochs=40, pretrain_epochs=pre, threads=1)
-        errors[loss] = train(cfg, tmp_path / loss)["best_val_error_px"]
-    assert errors["trajectory"] < 0.85 * errors["parameter"], errors
+        train(cfg, tmp_path / loss)
+        errors[loss] = evaluate(load_run(tmp_path / loss), load_dataset(data), "test", threads=1).errors
+    assert errors["trajectory"].mean() < 0.85 * errors["parameter"].mean(), {k: v.mean() for k, v in errors.items()}
+    assert stats.wilcoxon(errors["trajectory"], errors["parameter"], alternative="less").pvalue < 0.001
 
 
 def _interrupt_after(epoch):
