@@ -21,7 +21,7 @@ import numpy as np
 from dmptools.digits.amnist import TRAIN_DIGITS, import_amnist
 from dmptools.evaluation import legibility
 from dmptools.evaluation.evaluate import dtw_errors
-from dmptools.evaluation.images import photograph
+from dmptools.evaluation.images import network_input, photograph, read_grey
 from dmptools.evaluation.predict import predict_images, trajectory
 from dmptools.training.run import load_run
 
@@ -52,9 +52,13 @@ def main() -> None:
         predict_images(a.run, files, Path(tmp) / "out")
         # pixels of the 40 px network input, as the clean images' predictions
         photo = [np.loadtxt(Path(tmp) / "out" / f"{f.stem}.csv", delimiter=",", skiprows=1)[:, 1:] for f in files]
+        # the same photographs without the stretch of paper and ink levels (what eval predict did before)
+        size, variable = run.model.image_size, run.model.variable_size
+        raw = np.stack([network_input(read_grey(f), size, variable, levels=False) for f in files])
+        unstretched = [trajectory(run.spec, p, 3.0)[1] for p in run.predict(raw)]
     judge = legibility.legibility_judge(a.judge)
     rows = {"people's trajectories (ceiling)": targets, "predicted from the clean image": clean,
-            "predicted from the photograph": photo}
+            "predicted from the photograph": photo, "predicted from the photograph, levels not stretched": unstretched}
     print(f"{len(idx)} held-out real digits, run {a.run}")
     print("| paths | DTW error to the person's, px | legible |\n|---|---|---|")
     for name, paths in rows.items():

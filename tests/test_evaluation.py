@@ -421,3 +421,8 @@ def test_the_real_handwriting_benchmark(runs, tmp_path, small_classifier):
     dissertation.save(tmp_path / "d.npz")
     s = evaluate_run(r["a"], tmp_path / "d.npz", legible=False, threads=1, out=tmp_path / "ev-d")
     assert "real_handwriting" not in s
+    from dmptools.evaluation.realwriting import is_benchmark
+
+    assert is_benchmark(data.manifest) and not is_benchmark(dissertation.manifest)
+    retimed = {**data.manifest, "settings": {**data.manifest["settings"], "timing": "common"}}
+    assert not is_benchmark(retimed)  # the benchmark scores the people's own timing

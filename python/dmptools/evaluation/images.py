@@ -105,9 +105,9 @@ def stretch(img: np.ndarray) -> np.ndarray:
     return np.clip((img - paper) / (ink - paper), 0.0, 1.0).astype(np.float32)
 
 
-def network_input(img: np.ndarray, image_size: int, variable_size: bool) -> np.ndarray:
+def network_input(img: np.ndarray, image_size: int, variable_size: bool, levels: bool = True) -> np.ndarray:
     """White ink on dark at the network's scale: resized to ``image_size`` for a fixed-input
-    network (paper 0, ink 1), as it is for a variable-input one."""
+    network (with ``levels``, stretched to paper 0 and ink 1), as it is for a variable-input one."""
     img = ink_on_dark(img)
     if variable_size:
         return img.astype(np.float32)
@@ -119,7 +119,8 @@ def network_input(img: np.ndarray, image_size: int, variable_size: bool) -> np.n
         square[(side - h) // 2 : (side - h) // 2 + h, (side - w) // 2 : (side - w) // 2 + w] = img
         img = square
     interp = cv2.INTER_AREA if max(img.shape) > image_size else cv2.INTER_LINEAR
-    return stretch(cv2.resize(img, (image_size, image_size), interpolation=interp))
+    small = cv2.resize(img, (image_size, image_size), interpolation=interp).astype(np.float32)
+    return stretch(small) if levels else small
 
 
 def photograph(digit: np.ndarray, size: tuple[int, int], rng: np.random.Generator) -> np.ndarray:
