@@ -353,6 +353,8 @@ def test_image_conversion():
     sq = network_input(img, 40, variable_size=False)
     # padded with the paper's level, then paper 0 and ink 1 (grey paper and ink of a photo stretched)
     assert sq.shape == (40, 40) and sq[0, 0] == pytest.approx(0.0, abs=1e-6) and sq[20, 20] == pytest.approx(1.0)
+    raw = network_input(img, 40, variable_size=False, levels=False)  # the levels as they are
+    assert raw[0, 0] == pytest.approx(0.1, abs=1e-6) and raw[20, 20] == pytest.approx(0.9, abs=1e-6)
     assert network_input(img, 40, variable_size=True).shape == (30, 50)
     with pytest.raises(ImageError, match="no image file"):
         read_grey("/nonexistent.png")
