@@ -113,6 +113,13 @@ def rescale_points(points_xy: np.ndarray, source: int, size: int) -> np.ndarray:
     return points_xy * (size / source) - 0.5
 
 
+def copy_map(seed: int, mnist_index: int, copy: int, image_size: int) -> np.ndarray:
+    """The affine map (2 x 3) of copy ``copy`` (>= 1) of image ``mnist_index``: 2.5.1.1's ranges
+    about the image centre, drawn from [seed, MNIST index, copy]."""
+    c = (image_size - 1) / 2
+    return R.random_affine(np.random.default_rng([seed, int(mnist_index), copy]), (c, c))
+
+
 def common_timing(trajectory: np.ndarray, dt: float, n_samples: int = COMMON_SAMPLES) -> np.ndarray:
     """The pen's path (pauses removed) drawn in ``n_samples`` samples with the quintic schedule of
     s-MNIST: every trajectory gets the same timing, whatever the person's."""
@@ -186,14 +193,13 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
     source_split[train] = assign_splits(source_labels[train], fractions, np.random.default_rng([seed, 7]),
                                         np.asarray([o[0] for o in originals])[train])
     out_images, out_labels, out_traj, split = [], [], [], []
-    c = (image_size - 1) / 2
     for (mnist_index, label, img, traj), code in zip(originals, source_split):
         n = copies if label in TRAIN_DIGITS and (code != 2 or train_digits_only) else 1
         for copy in range(n):
             if copy == 0:
                 im, tr = img, traj
             else:
-                M = R.random_affine(np.random.default_rng([seed, mnist_index, copy]), (c, c))
+                M = copy_map(seed, mnist_index, copy, image_size)
                 im, tr = R.apply_affine_image(M, img), R.apply_affine_points(M, traj)
             out_images.append(im)
             out_traj.append(tr)

@@ -45,11 +45,17 @@ def read_grey(path: str | os.PathLike) -> np.ndarray:
     return (img.astype(np.float32) / (65535.0 if img.dtype == np.uint16 else 255.0)).astype(np.float32)
 
 
+def _border(img: np.ndarray) -> np.ndarray:
+    """The pixels of the outer tenth of the image on every side: where the paper is."""
+    h, w = img.shape
+    b = max(1, min(h, w) // 10)
+    return np.concatenate([img[:b].ravel(), img[-b:].ravel(), img[:, :b].ravel(), img[:, -b:].ravel()])
+
+
 def ink_on_dark(img: np.ndarray) -> np.ndarray:
     """Inverted when the border (paper) is brighter than the centre: white ink on dark paper."""
     h, w = img.shape
-    b = max(1, min(h, w) // 10)
-    border = np.concatenate([img[:b].ravel(), img[-b:].ravel(), img[:, :b].ravel(), img[:, -b:].ravel()])
+    border = _border(img)
     centre = img[h // 4 : h - h // 4, w // 4 : w - w // 4]
     return (1.0 - img) if np.median(border) > np.mean(centre) else img
 
@@ -95,10 +101,7 @@ def _order_corners(q: np.ndarray) -> np.ndarray:
 def stretch(img: np.ndarray) -> np.ndarray:
     """Paper (the border's median) to 0 and ink (the 99.5th percentile) to 1, clipped; an image
     without ink above its paper is left as it is."""
-    h, w = img.shape
-    b = max(1, min(h, w) // 10)
-    paper = float(np.median(np.concatenate([img[:b].ravel(), img[-b:].ravel(), img[:, :b].ravel(),
-                                            img[:, -b:].ravel()])))
+    paper = float(np.median(_border(img)))
     ink = float(np.percentile(img, 99.5))
     if ink - paper < 0.05:
         return img.astype(np.float32)

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from dmptools.digits import render as R
-from dmptools.digits.amnist import TRAIN_DIGITS, read_images, source_image
+from dmptools.digits.amnist import TRAIN_DIGITS, copy_map, read_images, source_image
 from dmptools.digits.generate import DigitSettings, generate_digits
 from dmptools.nets.classifier import DigitClassifier, predict, train_classifier
 
@@ -66,8 +66,7 @@ def classifier_transfer(style: str, amnist: str | os.PathLike, seed: int = 0,
 def affine_copies(images: np.ndarray, index: np.ndarray, copies: int, seed: int = 0) -> np.ndarray:
     """``copies`` affine copies of each image (copies 1 .. copies of ``gen-data amnist``: the maps of
     2.5.1.1 drawn from [seed, MNIST index, copy]), (len(images) * copies, H, W) image by image."""
-    c = (images.shape[1] - 1) / 2
-    return np.stack([R.apply_affine_image(R.random_affine(np.random.default_rng([seed, int(k), j]), (c, c)), img)
+    return np.stack([R.apply_affine_image(copy_map(seed, k, j, images.shape[1]), img)
                      for img, k in zip(images, index) for j in range(1, copies + 1)])
 
 
