@@ -19,7 +19,6 @@ import json
 import cv2
 import numpy as np
 import torch
-from transfer_seeds import apply_override
 
 from dmptools.digits import DigitSettings, generate_digits
 from dmptools.evaluation.transfer import protocol_classifier
@@ -47,8 +46,7 @@ def main() -> None:
     ap.add_argument("--override", type=json.loads, default={})
     a = ap.parse_args()
     torch.set_num_threads(1)
-    apply_override(a.override)
-    clf, _ = protocol_classifier("natural", a.seed)
+    clf, _ = protocol_classifier("natural", a.seed, natural=a.override or None)
 
     def smnist(**settings) -> tuple[np.ndarray, np.ndarray]:
         d = generate_digits(DigitSettings(n_per_digit=100, seed=a.seed + 1, **settings))

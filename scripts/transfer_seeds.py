@@ -7,8 +7,8 @@
 Runs ``classifier_transfer`` (the issue's protocol: 2,000 digits per class, 5 epochs) once per seed,
 one thread per process, and prints each seed's share of the real a-MNIST 3s and 5s read correctly,
 what they were read as, the s-MNIST digits per class, and the mean ± sd over the seeds.
-``--override`` replaces entries of ``natural.TRAITS``, ``natural.PEN`` or ``natural.FORMS`` (keys
-"traits", "pen", "forms") in the worker processes. One five-epoch classifier varies by 1-3 points
+``--override`` replaces entries of the natural family's tables (``DigitSettings.natural``, keys
+"traits", "pen", "forms"; see ``natural.tables``). One five-epoch classifier varies by 1-3 points
 between seeds: compare candidates on the same ten seeds and confirm on fresh ones. Only digits 3
 and 5 of a-MNIST are read; never tune on the other eight.
 """
@@ -21,15 +21,6 @@ import statistics
 from concurrent.futures import ProcessPoolExecutor
 
 
-def apply_override(override: dict) -> None:
-    """Replaces entries of natural.TRAITS, natural.PEN and natural.FORMS in this process."""
-    from dmptools.digits import natural
-
-    for key, table in (("traits", natural.TRAITS), ("pen", natural.PEN)):
-        table.update({k: tuple(v) if isinstance(v, list) else v for k, v in override.get(key, {}).items()})
-    natural.FORMS.update({int(d): forms for d, forms in override.get("forms", {}).items()})
-
-
 def _one(args: tuple[str, str, int, dict, int]) -> dict:
     amnist, style, seed, override, threads = args
     import torch
@@ -37,8 +28,7 @@ def _one(args: tuple[str, str, int, dict, int]) -> dict:
     from dmptools.evaluation.transfer import classifier_transfer
 
     torch.set_num_threads(threads)
-    apply_override(override)
-    return classifier_transfer(style, amnist, seed=seed)
+    return classifier_transfer(style, amnist, seed=seed, natural=override or None)
 
 
 def _seeds(text: str) -> list[int]:

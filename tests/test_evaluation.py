@@ -185,17 +185,50 @@ def test_paired_and_two_way_tests_agree_with_least_squares():
         paired_t_test(a, b[:4])
 
 
+def test_repeated_measures_anova_agrees_with_least_squares_and_holm():
+    """Groups measured on the same items: F of the groups given the items (nested least squares),
+    Holm's step-down on the paired t-tests."""
+    from dmptools.evaluation.stats import paired_t_test, repeated_anova
+
+    rng = np.random.default_rng(2)
+    item = rng.normal(0, 1.0, 12)  # a large item effect that a one-way ANOVA would count as noise
+    groups = {"a": item + rng.normal(0, 0.1, 12), "b": item + 0.15 + rng.normal(0, 0.1, 12),
+              "c": item + 0.02 + rng.normal(0, 0.1, 12)}
+    res = repeated_anova(groups)
+    x = np.concatenate(list(groups.values()))
+    g, i = np.repeat(np.arange(3), 12), np.tile(np.arange(12), 3)
+    items = np.eye(12)[i]
+    full = np.hstack([items, np.eye(3)[g][:, 1:]])
+    f, p = _nested_f(x, full, items)
+    assert (res["F"], res["p"], res["df_between"], res["df_within"]) == (pytest.approx(f), pytest.approx(p), 2, 22)
+    assert res["p"] < 0.01 and stats.f_oneway(*groups.values()).pvalue > 0.05  # pairing is what finds it
+    raw = {(q["a"], q["b"]): paired_t_test(groups[q["a"]], groups[q["b"]])["p"] for q in res["pairs"]}
+    ordered = sorted(raw.values())
+    holm = np.maximum.accumulate([min(1.0, (3 - k) * q) for k, q in enumerate(ordered)])
+    assert sorted(q["p"] for q in res["pairs"]) == pytest.approx(list(holm))
+    with pytest.raises(ValueError, match="at least|>= 3 groups"):
+        repeated_anova({"a": [1.0, 2.0], "b": [1.0, 2.0]})
+
+
 def test_compare_two_and_three_runs(runs, tmp_path):
+    """The runs' errors are on the same samples: paired tests by default, the dissertation's
+    independent-sample tests on request."""
     data_path, r = runs
     two = compare_runs([r["a"], r["b"]], data_path, out=tmp_path / "two", threads=1)
     ea = evaluate(load_run(r["a"]), load_dataset(data_path)).errors
     eb = evaluate(load_run(r["b"]), load_dataset(data_path)).errors
-    assert two["test"]["t"] == pytest.approx(stats.ttest_ind(ea, eb).statistic)
+    assert two["test"]["t"] == pytest.approx(stats.ttest_rel(ea, eb).statistic)
     md = (tmp_path / "two" / "compare.md").read_text()
-    assert f"t({len(ea) + len(eb) - 2}) = " in md
+    assert f"Paired t-test (the same samples): t({len(ea) - 1}) = " in md
+    unpaired = compare_runs([r["a"], r["b"]], data_path, out=tmp_path / "two-u", threads=1, paired=False)
+    assert unpaired["test"]["t"] == pytest.approx(stats.ttest_ind(ea, eb).statistic)
+    assert f"t({len(ea) + len(eb) - 2}) = " in (tmp_path / "two-u" / "compare.md").read_text()
     three = compare_runs([r["a"], r["b"], r["v"]], data_path, out=tmp_path / "three", threads=1)
-    assert len(three["test"]["pairs"]) == 3 and "Tukey" in (tmp_path / "three" / "compare.md").read_text()
-    assert json.loads((tmp_path / "three" / "compare.json").read_text())["test"]["df_between"] == 2
+    assert len(three["test"]["pairs"]) == 3 and "Holm" in (tmp_path / "three" / "compare.md").read_text()
+    doc = json.loads((tmp_path / "three" / "compare.json").read_text())["test"]
+    assert doc["df_between"] == 2 and doc["df_within"] == 2 * (len(ea) - 1)
+    three_u = compare_runs([r["a"], r["b"], r["v"]], data_path, out=tmp_path / "three-u", threads=1, paired=False)
+    assert "Tukey" in (tmp_path / "three-u" / "compare.md").read_text() and three_u["test"]["df_between"] == 2
     with pytest.raises(EvaluationError, match="at least two"):
         compare_runs([r["a"]], data_path, out=tmp_path / "one")
 
@@ -246,7 +279,7 @@ def test_cli_eval_and_compare(runs, tmp_path, small_classifier):
     res = runner.invoke(app, ["eval", "compare", str(r["a"]), str(r["b"]), "--data", str(data_path),
                               "--out", str(tmp_path / "cmp")])
     assert res.exit_code == 0, res.output
-    assert "Two-sample t-test" in res.output and (tmp_path / "cmp" / "compare.json").is_file()
+    assert "Paired t-test" in res.output and (tmp_path / "cmp" / "compare.json").is_file()
 
 
 def _photo(digit_image: np.ndarray, size: int = 240, angle: float = 20.0) -> np.ndarray:

@@ -61,7 +61,7 @@ def test_trajectories_lie_on_the_ink(data):
     assert ink.min() > 0.6 and np.median(ink) > 0.85
 
 
-def test_images_are_normalised_like_mnist(data, monkeypatch):
+def test_images_are_normalised_like_mnist(data):
     box = []
     for img in data.images:
         ys, xs = np.nonzero(img > 0.5)
@@ -74,8 +74,7 @@ def test_images_are_normalised_like_mnist(data, monkeypatch):
     border = np.concatenate([data.images[:, [0, -1]].reshape(len(data), -1),
                              data.images[:, :, [0, -1]].reshape(len(data), -1)], 1)
     assert border.max() < 0.15  # shifted, but never cut off by the image's edge
-    monkeypatch.setitem(N.PEN, "shift", 0.0)
-    centred = generate_digits(DigitSettings(style="natural", n_per_digit=5, seed=3))
+    centred = generate_digits(DigitSettings(style="natural", n_per_digit=5, seed=3, natural={"pen": {"shift": 0.0}}))
     shift = np.array([np.linalg.norm(centre_of_mass_shift(img)) for img in centred.images])
     assert np.median(shift) < 0.8 and shift.max() < 2.5
 
@@ -131,3 +130,23 @@ def test_one_way_draws_one_writing_direction_per_look_and_leaves_the_rest():
     assert b.manifest["settings"]["one_way"] is True
     with pytest.raises(ValueError, match="needs style='natural'"):
         DigitSettings(one_way=True)
+
+
+def test_natural_overrides_change_only_what_they_name_and_are_checked():
+    """``DigitSettings.natural`` replaces entries of the family's tables for tuning (the scripts'
+    --override): recorded in the manifest, absent from the manifests of the tables as they are,
+    and an entry the tables lack is an error before any work."""
+    kw = dict(style="natural", n_per_digit=6, seed=2)
+    plain, same = generate_digits(DigitSettings(**kw)), generate_digits(DigitSettings(natural={}, **kw))
+    assert np.array_equal(plain.images, same.images) and "natural" not in plain.manifest["settings"]
+    forms = generate_digits(DigitSettings(natural={"forms": {"1": {"stem": 1.0}}}, **kw))
+    ones = plain.labels == 1
+    assert not np.array_equal(plain.images[ones], forms.images[ones])
+    assert forms.manifest["settings"]["natural"] == {"forms": {"1": {"stem": 1.0}}}
+    assert N.FORMS[1]["flag"] == 0.4  # the module's tables untouched
+    for bad, match in (({"ink": {}}, "take 'forms', 'pen' and 'traits'"), ({"traits": {"lean": 1}}, "no entry 'lean'"),
+                       ({"forms": {"3": {"square": 1.0}}}, "forms of digit 3")):
+        with pytest.raises(ValueError, match=match):
+            DigitSettings(natural=bad, **kw)
+    with pytest.raises(ValueError, match="need style='natural'"):
+        DigitSettings(natural={"pen": {"shift": 0.0}})

@@ -17,8 +17,8 @@ from typer.testing import CliRunner
 
 import dmptools
 from dmptools.cli import app
-from dmptools.reproduce import ReproduceError, plan, reproduce
-from dmptools.reproduce.runner import Step, keys, order, run_plan
+from dmptools.experiments import ReproduceError, plan, reproduce
+from dmptools.experiments.runner import Step, keys, order, run_plan
 
 
 def tables(md: str) -> list[list[list[str]]]:
@@ -49,7 +49,8 @@ def finished(tmp_path_factory):
 def test_the_test_scale_runs_end_to_end_and_its_tables_parse(finished):
     out, md, events, n_steps = finished
     found = tables(md)
-    assert len(found) == 13  # the summary, two for Table 2.1, three for Table 2.5, one for each of the other six
+    # the summary; two for Table 2.1, three for Table 2.5, one for each of the other six; a table of checks each
+    assert len(found) == 13 + 9
     summary = found[0]
     assert [r[0].split("](")[0].lstrip("[") for r in summary[2:4]] == [
         "Table 2.1: robustness of the architectures to noise",
@@ -57,7 +58,10 @@ def test_the_test_scale_runs_end_to_end_and_its_tables_parse(finished):
     t22 = next(t for t in found if t[0][:3] == ["data", "network", "loss"])
     dmptools_col = [r[3] for r in t22[2:4]]
     assert all(float(c.split(" ± ")[0]) > 0 for c in dmptools_col)
-    assert t22[4][3].startswith("t(")
+    assert t22[4][3].startswith("paired t(")
+    checks = [t for t in found if t[0] == ["claim", "outcome", "statistic", "replicate unit (n)"]]
+    assert len(checks) == 9 and all(r[1].strip("*") in ("held", "tendency", "not reproduced", "nothing to compare")
+                                    for t in checks for r in t[2:])
     for fig in ("steps/eval-cimednet-trajectory/overlay.png", "steps/throwing-gpr/gpr.png"):
         assert f"]({fig})" in md and (out / fig).stat().st_size > 1000
     report = json.loads((out / "report.json").read_text())
@@ -165,7 +169,7 @@ def test_a_failed_step_stops_its_dependents_and_the_rest_finish(tmp_path):
 def test_a_physical_loss_trains_at_least_half_of_every_run(scale):
     """Pretraining with the parameter loss (2.5.2) never takes over a run whose table is about the
     trajectory or path loss (the reduced Tables 2.4 / 2.5 once trained 39 of 40 epochs on it)."""
-    from dmptools.reproduce.experiments import EXPERIMENTS, SCALES
+    from dmptools.experiments import EXPERIMENTS, SCALES
 
     trains = [s for e in EXPERIMENTS.values() if scale in e.scales
               for s in e.steps(SCALES[scale], {"amnist": "amnist"}) if s.kind == "train"]
@@ -178,7 +182,8 @@ def test_the_natural_transfer_target_is_judged_on_the_mean_over_seeds():
     """One five-epoch classifier varies by about two points between seeds: the report gives mean and
     spread over the scale's seeds, and the 95 % targets (real 3s and 5s, generated s-MNIST digits)
     hold on the mean, not on seed 0."""
-    from dmptools.reproduce.experiments import SCALES, natural_report
+    from dmptools.experiments import SCALES
+    from dmptools.experiments.realwriting import natural_report
 
     sc = SCALES["reduced"]
 
@@ -186,7 +191,7 @@ def test_the_natural_transfer_target_is_judged_on_the_mean_over_seeds():
         held_out = lambda m: {"real_handwriting": {"groups": {"held-out": {"network": {"mean": m, "std": 2.5}}}}}
         res = {"eval-amnist": held_out(4.0), "eval-amnist-natural": held_out(2.9)}
         for style, accs in (("s-mnist", [0.5] * len(natural_35)), ("natural", natural_35)):
-            for seed, a in zip(sc["transfer_seeds"], accs, strict=True):
+            for seed, a in zip(sc.transfer.seeds, accs, strict=True):
                 res[f"classifier-transfer-{style}-{seed}"] = {
                     "train_images": 14000, "amnist_3": a, "amnist_5": a, "amnist_3_5": a, "smnist_test": smnist}
         return res
@@ -202,7 +207,7 @@ def test_the_natural_transfer_target_is_judged_on_the_mean_over_seeds():
 
 def test_the_longest_chain_of_work_starts_first():
     """A cheap dataset that a long training reads from goes before a costlier step that nothing reads."""
-    from dmptools.reproduce.runner import critical_chains
+    from dmptools.experiments.runner import critical_chains
 
     data = Step("data", "digits", {}, cost=0.2)
     long = Step("train", "train", {"data": "@data/data.npz"}, cost=3.0)
@@ -213,7 +218,7 @@ def test_the_longest_chain_of_work_starts_first():
 
 def test_the_real_handwriting_targets_are_judged_on_the_held_out_digits():
     """Each of the project's four targets can fail on its own; the 3s and 5s never decide."""
-    from dmptools.reproduce.experiments import real_targets
+    from dmptools.experiments.realwriting import real_targets
 
     def result(mean=1.0, worst=1.9, ratio=2.1, legible=0.9, ceiling=0.93):
         by_label = {str(d): {"mean": 1.0} for d in range(10)}
@@ -230,15 +235,16 @@ def test_the_real_handwriting_targets_are_judged_on_the_held_out_digits():
         assert met[key] is False and sum(not v for v in met.values()) == 1, kw
 
 
-def test_the_table_2_2_amnist_experiment_shares_seed_0_with_table_2_2_and_varies_the_rest():
-    from dmptools.reproduce.experiments import EXPERIMENTS, SCALES
+def test_the_table_2_2_amnist_experiment_shares_its_cell_with_table_2_2_and_varies_the_rest():
+    from dmptools.experiments import EXPERIMENTS, SCALES
 
     sc, ctx = SCALES["reduced"], {"amnist": "amnist"}
     steps = {s.name: s for s in EXPERIMENTS["table-2.2-amnist"].steps(sc, ctx)}
     table = {s.name: s for s in EXPERIMENTS["table-2.2"].steps(sc, ctx)}
     shared = set(steps) & set(table)
-    assert shared == {"amnist35", "train-cimednet-parameter-amnist35", "train-cimednet-trajectory-amnist35",
-                      "eval-cimednet-parameter-amnist35", "eval-cimednet-trajectory-amnist35"}
+    # Table 2.2 has the same three seeds at this scale: its a-MNIST runs are the source / human cell
+    assert shared == {"amnist35"} | {f"{kind}-cimednet-{loss}-amnist35{suffix}" for kind in ("train", "eval")
+                                     for loss in ("parameter", "trajectory") for suffix in ("", "-seed1", "-seed2")}
     assert all(steps[n] == table[n] for n in shared)  # the same definition: run once
     data = {n: s.config for n, s in steps.items() if s.kind == "amnist"}
     assert {(c.get("split_by", "source"), c.get("timing", "human")) for c in data.values()} == {
@@ -251,15 +257,16 @@ def test_the_table_2_2_amnist_experiment_shares_seed_0_with_table_2_2_and_varies
 def test_the_table_2_2_amnist_report_names_the_factor_that_reverses_the_ordering():
     """Synthetic seed means: the trajectory loss loses by 1 px wherever the people's timing is kept
     and wins by 0.1 px under one common timing, whatever the split."""
-    from dmptools.reproduce.experiments import SCALES, _amnist35, _cell_runs, amnist_2x2_report
+    from dmptools.experiments import SCALES
+    from dmptools.experiments.chapter2 import amnist35_step, amnist_2x2_report, cell_runs
 
     sc, ctx = SCALES["reduced"], {"amnist": "amnist"}
     res, rng = {}, np.random.default_rng(0)
     for split_by in ("source", "copy"):
         for timing in ("human", "common"):
-            data = _amnist35(ctx, split_by, timing).name
+            data = amnist35_step(ctx, split_by, timing).name
             for loss in ("parameter", "trajectory"):
-                for k in _cell_runs(sc, data, loss):
+                for k in cell_runs(sc, data, loss):
                     gap = (1.0 if timing == "human" else -0.1) if loss == "trajectory" else 0.0
                     res[k] = {"errors": {"overall": {"mean": 0.8 + gap + rng.normal(0, 0.01)}}}
     s = amnist_2x2_report(res, sc, ctx)

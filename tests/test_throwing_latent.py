@@ -48,6 +48,8 @@ def test_latent_experiment_table_3_1(throws, tmp_path):
         assert (tmp_path / "lat" / name).stat().st_size > 0
     rows = (tmp_path / "lat" / "latent.csv").read_text().splitlines()
     assert rows[0].startswith("test_index,distance,height") and len(rows) - 1 == table["pca"]["n_test"]
+    shown = [line for line in res.output.splitlines() if line.startswith("|")]  # one renderer: latent.md's table
+    assert len(shown) == 2 + 3 and all(line in (tmp_path / "lat" / "latent.md").read_text() for line in shown)
 
 
 def test_gpr_generalises_to_targets_in_between():

@@ -14,10 +14,10 @@ pytestmark = pytest.mark.skipif(not (SOURCE / "images.npz").is_file(), reason="a
 
 
 def test_the_transfer_figures_are_the_counts_of_what_each_digit_was_read_as():
-    from dmptools.evaluation.transfer import amnist_train_digit_images, classifier_transfer
+    from dmptools.evaluation.transfer import Protocol, amnist_train_digit_images, classifier_transfer
 
     torch.set_num_threads(1)
-    r = classifier_transfer("s-mnist", SOURCE, seed=0, n_per_digit=100)  # 700 training images
+    r = classifier_transfer("s-mnist", SOURCE, seed=0, protocol=Protocol(n_per_digit=100))  # 700 training images
     assert r["train_images"] == 700
     _, labels = amnist_train_digit_images(SOURCE)
     read = {int(d): np.asarray(c) for d, c in r["amnist_read_as"].items()}
@@ -30,7 +30,7 @@ def test_the_transfer_figures_are_the_counts_of_what_each_digit_was_read_as():
     assert r["smnist_test"] > 0.5  # trained on its own family, far above chance (0.1)
 
 
-def test_the_held_out_check_reads_every_real_digit_and_the_copies_gen_data_amnist_makes(monkeypatch):
+def test_the_held_out_check_reads_every_real_digit_and_the_copies_gen_data_amnist_makes():
     from dmptools.digits.amnist import import_amnist
     from dmptools.evaluation import transfer
 
@@ -41,8 +41,8 @@ def test_the_held_out_check_reads_every_real_digit_and_the_copies_gen_data_amnis
     assert np.allclose(own, data.images[1:3], atol=1e-6)  # its copies 1 and 2
 
     torch.set_num_threads(1)
-    monkeypatch.setitem(transfer.PROTOCOL, "epochs", 1)
-    r = transfer.held_out_transfer("s-mnist", SOURCE, seed=0, copies=1, n_per_digit=50)
+    r = transfer.held_out_transfer("s-mnist", SOURCE, seed=0, copies=1, protocol=transfer.Protocol(n_per_digit=50,
+                                                                                                   epochs=1))
     counts = np.bincount(labels, minlength=10)
     held = [d for d in range(10) if d not in (3, 5)]
     for name in ("originals", "affine"):

@@ -4,6 +4,7 @@ deterministic ``.npz`` container with a JSON manifest that every dmptools data f
 from __future__ import annotations
 
 import glob
+import hashlib
 import io
 import json
 import os
@@ -126,6 +127,15 @@ def clean_exit_on_signals() -> None:
     for sig in mine:
         signal.signal(sig, _exit)
     os.register_at_fork(after_in_child=lambda: [signal.signal(sig, signal.SIG_DFL) for sig in mine])
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """The SHA-256 of a file's bytes, read in 4 MiB chunks: what a run or a report records of its data."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 22), b""):
+            h.update(chunk)
+    return h.hexdigest()
 
 
 def writable_dir(path: str | os.PathLike, error: type[Exception] = ValueError) -> Path:

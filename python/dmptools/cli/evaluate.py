@@ -85,12 +85,15 @@ def compare(
     out: Path = typer.Option(None, "--out", help="Folder for compare.md and compare.json "
                              "(default: comparison-<dataset>)."),
     threads: int = typer.Option(0, "--threads", min=0, help="Threads for DTW (0: all cores)."),
+    unpaired: bool = typer.Option(False, "--unpaired", help="The dissertation's tests for independent samples "
+                                  "(two-sample t-test, one-way ANOVA with Tukey's HSD) instead of paired ones."),
 ) -> None:
-    """Compare runs on the same samples: t-test for two runs, ANOVA with Tukey's HSD for more."""
+    """Compare runs on the same samples: paired t-test for two runs, repeated-measures ANOVA with
+    Holm-corrected paired t-tests for more."""
     from dmptools.evaluation.report import compare_md, compare_runs
 
     try:
-        result = compare_runs(runs, data, split, out, threads=threads)
+        result = compare_runs(runs, data, split, out, threads=threads, paired=not unpaired)
     except (ValueError, OSError) as e:
         _fail(e)
     typer.echo(compare_md(result))

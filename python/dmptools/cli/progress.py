@@ -44,7 +44,7 @@ def count_progress(label: str) -> Iterator:
 
 @contextmanager
 def plan_progress() -> Iterator:
-    """Yields ``events(kind, step, **info)`` for ``dmptools.reproduce``: one bar over the whole
+    """Yields ``events(kind, step, **info)`` for ``dmptools.experiments.reproduce``: one bar over the whole
     plan (weighted by the steps' cost estimates), the steps running, elapsed time and ETA; a line
     per finished or failed step."""
     with ExitStack() as stack:

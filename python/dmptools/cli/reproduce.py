@@ -1,5 +1,5 @@
 """``dmptools reproduce``: the dissertation's experiments in one command (arguments only; the work
-is in dmptools.reproduce)."""
+is in dmptools.experiments)."""
 
 from __future__ import annotations
 
@@ -19,6 +19,8 @@ def reproduce(
                                                       "table-3.1, table-3.2, fig-3.10, fig-3.14 (docs/reproduce.md)."),
     jobs: int = typer.Option(2, "--jobs", min=1, help="Steps run side by side, each in its own process."),
     threads: int = typer.Option(1, "--threads", min=1, help="Torch threads per job (one beats two per job here)."),
+    seeds: int = typer.Option(None, "--seeds", min=1, help="Training seeds per cell (default: the scale's; reduced "
+                                                           "has 3 for Tables 2.2 / 2.3 and 5 for chapter 3)."),
     force: bool = typer.Option(False, "--force", help="Redo every step, finished or not."),
     amnist: Path = typer.Option(None, "--amnist", help="The a-MNIST folder (default ../shared/data/amnist when "
                                                        "present); without it the real-handwriting experiments are "
@@ -26,14 +28,14 @@ def reproduce(
 ) -> None:
     """Run the dissertation's experiments and write OUT/report.md beside the published numbers."""
     from dmptools.cli.progress import plan_progress
-    from dmptools.reproduce import ReproduceError
-    from dmptools.reproduce import reproduce as run
+    from dmptools.experiments import ReproduceError
+    from dmptools.experiments import reproduce as run
 
     t0 = time.perf_counter()
     try:
         with plan_progress() as events:
             report = run(out, scale, only, jobs=jobs, threads=threads, force=force,
-                         amnist=amnist if amnist is not None else "auto", events=events)
+                         amnist=amnist if amnist is not None else "auto", events=events, seeds=seeds)
     except (ReproduceError, OSError) as e:
         typer.echo(f"error: {e}", err=True)
         raise typer.Exit(1) from e

@@ -37,6 +37,7 @@ class DigitSettings:
     variant: str = "s-mnist"
     style: str = "s-mnist"        # shape and style family: "s-mnist" (the dissertation's) or "natural"
     one_way: bool = False         # natural: one writing direction per look (natural.ONE_WAY), for writing networks
+    natural: dict | None = None   # natural: entries of its FORMS / PEN / TRAITS replaced (natural.tables), for tuning
     digits: tuple[int, ...] = tuple(range(10))
     n_per_digit: int = 2000
     image_size: int = 40          # lengths below (height, width, blur, shift) scale with it
@@ -78,6 +79,12 @@ class DigitSettings:
             raise ValueError(f"unknown style {self.style!r}; choose one of {', '.join(STYLES)}")
         if self.one_way and self.style != "natural":
             raise ValueError("one_way chooses among the natural family's forms: it needs style='natural'")
+        if self.natural is not None:
+            if self.style != "natural":
+                raise ValueError("natural overrides change the natural family: they need style='natural'")
+            from dmptools.digits.natural import tables
+
+            tables(self.natural)  # checked before the work
         if self.only_split not in (None, *SPLITS):
             raise ValueError(f"only_split must be one of {sorted(SPLITS)} or None, got {self.only_split!r}")
         if len(self.split_fractions) != 3 or abs(sum(self.split_fractions) - 1) > 1e-9 or min(self.split_fractions) < 0:
@@ -129,12 +136,14 @@ def _natural_sample(s: DigitSettings, label: int, shape_rng, pen_rng, ink: float
     amnist`` brings the real digits. The pen has its own generator, so every variant of a seed
     draws the same trajectories."""
     src = N.MNIST_SIZE
-    fine = pen_rng.random() < N.PEN["fine_share"]
-    width = pen_rng.uniform(*N.PEN["fine_width" if fine else "width"])
-    blur, gain = pen_rng.uniform(*N.PEN["blur"]), pen_rng.uniform(*N.PEN["gain"])
-    box = pen_rng.uniform(*N.PEN["fine_box"]) if fine else 1.0
-    path = N.mnist_frame(N.natural_path(label, shape_rng, one_way=s.one_way)[0], src, width, box)
-    path = N.place(path, src, width, pen_rng.uniform(-N.PEN["shift"], N.PEN["shift"], 2))  # not always exactly centred
+    forms, pen, traits = N.tables(s.natural)
+    fine = pen_rng.random() < pen["fine_share"]
+    width = pen_rng.uniform(*pen["fine_width" if fine else "width"])
+    blur, gain = pen_rng.uniform(*pen["blur"]), pen_rng.uniform(*pen["gain"])
+    box = pen_rng.uniform(*pen["fine_box"]) if fine else 1.0
+    path = N.mnist_frame(N.natural_path(label, shape_rng, one_way=s.one_way, forms=forms, traits=traits)[0], src,
+                         width, box)
+    path = N.place(path, src, width, pen_rng.uniform(-pen["shift"], pen["shift"], 2))  # not always exactly centred
     img = np.clip(gain * R.render(path, src, width, blur), 0.0, 1.0)
     if s.image_size != src:
         img = cv2.resize(img, (s.image_size, s.image_size), interpolation=cv2.INTER_LINEAR)
@@ -196,4 +205,7 @@ def _onto_backgrounds(images, trajectories, split, s: DigitSettings):
 
 
 def _jsonable(settings: DigitSettings) -> dict:
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(settings).items()}
+    out = {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(settings).items()}
+    if out["natural"] is None:
+        del out["natural"]  # the manifests of the tables as they are stay what they were
+    return out

@@ -66,8 +66,30 @@ TRAITS = {"slant": (-0.2, 0.45), "aspect": (0.65, 1.3), "tilt": (-10.0, 10.0), "
           "wavenumber": 2.0}
 
 
-def choose_form(digit: int, rng: np.random.Generator, one_way: bool = False) -> str:
-    forms = ONE_WAY.get(digit, FORMS[digit]) if one_way else FORMS[digit]
+def tables(overrides: dict | None = None) -> tuple[dict, dict, dict]:
+    """(FORMS, PEN, TRAITS) with the entries of ``overrides`` replaced: ``{"forms": {digit: {form:
+    weight}}, "pen": {name: value}, "traits": {name: value}}`` (``DigitSettings.natural``), the
+    family under test while it is tuned (scripts/transfer_seeds.py). Unknown entries are errors."""
+    forms, pen, traits = dict(FORMS), dict(PEN), dict(TRAITS)
+    overrides = overrides or {}
+    unknown = set(overrides) - {"forms", "pen", "traits"}
+    if unknown:
+        raise ValueError(f"natural overrides take 'forms', 'pen' and 'traits', got {sorted(unknown)}")
+    for name, table in (("pen", pen), ("traits", traits)):
+        for k, v in overrides.get(name, {}).items():
+            if k not in table:
+                raise ValueError(f"natural {name} has no entry {k!r}; it has {', '.join(table)}")
+            table[k] = tuple(v) if isinstance(v, list) else v
+    for d, weights in overrides.get("forms", {}).items():
+        d = int(d)
+        if d not in FORMS or not weights or set(weights) - set(FORMS[d]):
+            raise ValueError(f"natural forms of digit {d}: choose among {', '.join(FORMS.get(d, {}))}, got {weights}")
+        forms[d] = dict(weights)
+    return forms, pen, traits
+
+
+def choose_form(digit: int, rng: np.random.Generator, one_way: bool = False, forms_table: dict = FORMS) -> str:
+    forms = ONE_WAY.get(digit, forms_table[digit]) if one_way else forms_table[digit]
     names = list(forms)
     w = np.asarray([forms[n] for n in names])
     return names[int(rng.choice(len(names), p=w / w.sum()))]
@@ -152,11 +174,11 @@ def natural_pieces(digit: int, form: str, rng: np.random.Generator) -> list[tupl
     raise ValueError(f"digit must be one of 0..9, got {digit!r}")
 
 
-def writer_transform(path: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def writer_transform(path: np.ndarray, rng: np.random.Generator, traits: dict = TRAITS) -> np.ndarray:
     """Slant (top to the right for positive), width-to-height ratio and baseline tilt of one writer."""
-    slant = rng.uniform(*TRAITS["slant"])  # MNIST writers mostly lean right, some write upright
-    aspect = rng.uniform(*TRAITS["aspect"])
-    tilt = np.deg2rad(rng.uniform(*TRAITS["tilt"]))
+    slant = rng.uniform(*traits["slant"])  # MNIST writers mostly lean right, some write upright
+    aspect = rng.uniform(*traits["aspect"])
+    tilt = np.deg2rad(rng.uniform(*traits["tilt"]))
     c = path.mean(0)
     p = path - c
     p = np.stack([aspect * p[:, 0] - slant * p[:, 1], p[:, 1]], -1)
@@ -164,16 +186,17 @@ def writer_transform(path: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return p @ rot.T + c
 
 
-def deform(path: np.ndarray, rng: np.random.Generator, amplitude: float | None = None) -> np.ndarray:
-    """A smooth random displacement field (TRAITS["waves"] low-frequency waves, ``amplitude`` of the
-    digit's height each, default TRAITS["deform"]) applied to the path: no two writers draw the
+def deform(path: np.ndarray, rng: np.random.Generator, amplitude: float | None = None,
+           traits: dict = TRAITS) -> np.ndarray:
+    """A smooth random displacement field (traits["waves"] low-frequency waves, ``amplitude`` of the
+    digit's height each, default traits["deform"]) applied to the path: no two writers draw the
     same bowl."""
-    amplitude = TRAITS["deform"] if amplitude is None else amplitude
+    amplitude = traits["deform"] if amplitude is None else amplitude
     h = np.ptp(path[:, 1]) + 1e-9
     q = (path - path.mean(0)) / h
     out = path.copy()
-    for _ in range(TRAITS["waves"]):
-        k = rng.normal(0.0, TRAITS["wavenumber"], 2)  # per digit height: bends, not wiggles
+    for _ in range(traits["waves"]):
+        k = rng.normal(0.0, traits["wavenumber"], 2)  # per digit height: bends, not wiggles
         phase = rng.uniform(0, 2 * np.pi)
         direction = rng.normal(0.0, 1.0, 2)
         direction /= np.linalg.norm(direction) + 1e-12
@@ -182,12 +205,12 @@ def deform(path: np.ndarray, rng: np.random.Generator, amplitude: float | None =
 
 
 def natural_path(digit: int, rng: np.random.Generator, corner_radius: float = 0.06,
-                 one_way: bool = False) -> tuple[np.ndarray, str]:
+                 one_way: bool = False, forms: dict = FORMS, traits: dict = TRAITS) -> tuple[np.ndarray, str]:
     """A dense pen path of ``digit`` in shape units (height about 1) and the form drawn (with
-    ``one_way``, of the ``ONE_WAY`` forms)."""
-    form = choose_form(digit, rng, one_way)
+    ``one_way``, of the ``ONE_WAY`` forms); ``forms`` and ``traits`` as :func:`tables` gives them."""
+    form = choose_form(digit, rng, one_way, forms)
     path = pieces_to_path(natural_pieces(digit, form, rng))
-    path = deform(writer_transform(path, rng), rng)
+    path = deform(writer_transform(path, rng, traits), rng, traits=traits)
     w, h = np.ptp(path, axis=0) + 1e-9
     if w > 1.1 * h:  # a digit is not a dash: squeeze what the traits made too wide
         path = path * np.array([1.1 * h / w, 1.0])

@@ -16,9 +16,8 @@ import numpy as np
 from dmptools.digits.dataset import load_dataset
 from dmptools.evaluation import figures, legibility, realwriting
 from dmptools.evaluation.evaluate import Evaluation, EvaluationError, evaluate
-from dmptools.evaluation.stats import anova_tukey, format_p, summarize, t_test
-from dmptools.fileio import atomic_file, writable_dir
-from dmptools.training.loop import file_sha256
+from dmptools.evaluation.stats import anova_tukey, format_p, paired_t_test, repeated_anova, summarize, t_test
+from dmptools.fileio import atomic_file, file_sha256, writable_dir
 from dmptools.training.run import load_run
 
 
@@ -176,9 +175,11 @@ def report_md(s: dict) -> str:
 
 def compare_runs(run_dirs: Sequence[str | os.PathLike], data_path: str | os.PathLike, split: str = "test",
                  out: str | os.PathLike | None = None, names: Sequence[str] | None = None, threads: int = 0,
-                 progress: Callable[[int], None] | None = None) -> dict:
-    """Errors of every run on the same samples, then a t-test (two runs) or ANOVA with Tukey's HSD
-    (three or more); written as compare.md and compare.json into ``out``."""
+                 progress: Callable[[int], None] | None = None, paired: bool = True) -> dict:
+    """Errors of every run on the same samples, then a test: paired (the default, as the samples
+    are the same) a paired t-test of two runs, or for three or more a repeated-measures ANOVA with
+    Holm-corrected paired t-tests; ``paired=False`` the dissertation's two-sample t-test or
+    one-way ANOVA with Tukey's HSD. Written as compare.md and compare.json into ``out``."""
     if len(run_dirs) < 2:
         raise EvaluationError("compare needs at least two runs")
     data_path = Path(data_path)
@@ -192,9 +193,9 @@ def compare_runs(run_dirs: Sequence[str | os.PathLike], data_path: str | os.Path
             errors[name] = evaluate(load_run(r), data, split, threads=threads, progress=progress).errors
         if len(errors) == 2:
             a, b = names
-            test = t_test(errors[a], errors[b])
+            test = {**paired_t_test(errors[a], errors[b]), "paired": True} if paired else t_test(errors[a], errors[b])
         else:
-            test = anova_tukey(errors)
+            test = repeated_anova(errors) if paired else anova_tukey(errors)
         result = {"dataset": str(data_path.resolve()), "split": split, "runs": dict(zip(names, map(str, run_dirs))),
                   "errors": {k: summarize(v)["overall"] for k, v in errors.items()}, "test": test}
         _write_text(out / "compare.json", json.dumps(result, indent=2) + "\n")
@@ -210,10 +211,17 @@ def compare_md(r: dict) -> str:
     t = r["test"]
     lines.append("")
     if "t" in t:
-        lines.append(f"Two-sample t-test: t({t['df']}) = {t['t']:.2f}, {format_p(t['p'])}")
-    else:
+        kind = "Paired t-test (the same samples)" if t.get("paired") else "Two-sample t-test"
+        lines.append(f"{kind}: t({t['df']}) = {t['t']:.2f}, {format_p(t['p'])}")
+    elif "ci95" in t["pairs"][0]:
         lines += [f"One-way ANOVA: F({t['df_between']}, {t['df_within']}) = {t['F']:.2f}, {format_p(t['p'])}", "",
                   "| a | b | mean difference (a - b), px | 95 % interval | Tukey HSD |", "|---|---|---|---|---|"]
         lines += [f"| {p['a']} | {p['b']} | {p['mean_difference']:.3f} | [{p['ci95'][0]:.3f}, {p['ci95'][1]:.3f}] | "
+                  f"{format_p(p['p'])} |" for p in t["pairs"]]
+    else:
+        lines += [f"Repeated-measures ANOVA (the same samples): F({t['df_between']}, {t['df_within']}) = "
+                  f"{t['F']:.2f}, {format_p(t['p'])}", "",
+                  "| a | b | mean difference (a - b), px | paired t | Holm-corrected |", "|---|---|---|---|---|"]
+        lines += [f"| {p['a']} | {p['b']} | {p['mean_difference']:.3f} | t({p['df']}) = {p['t']:.2f} | "
                   f"{format_p(p['p'])} |" for p in t["pairs"]]
     return "\n".join(lines) + "\n"

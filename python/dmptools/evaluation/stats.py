@@ -1,6 +1,7 @@
 """Statistics of DTW errors (2.5.3): summaries, the two-sample t-test of Table 2.2, one-way
-ANOVA with Tukey's honestly significant difference of Table 2.3, from ``scipy.stats``; and for
-replicated experiments (training seeds) the paired t-test and a balanced two-way ANOVA."""
+ANOVA with Tukey's honestly significant difference of Table 2.3, from ``scipy.stats``; and where
+the items are the same (the runs' errors on one test set, or training seeds) the paired t-test,
+the repeated-measures ANOVA with Holm-corrected paired comparisons, and a balanced two-way ANOVA."""
 
 from __future__ import annotations
 
@@ -69,6 +70,37 @@ def paired_t_test(a, b) -> dict:
     r = stats.ttest_rel(a, b)
     return {"test": "paired t-test", "t": float(r.statistic), "df": int(len(a) - 1), "p": float(r.pvalue),
             "mean_difference": float((a - b).mean())}
+
+
+def repeated_anova(groups: Mapping[str, Sequence[float]]) -> dict:
+    """One-way repeated-measures ANOVA over groups measured on the same items (the errors of
+    several runs on one test set), then a paired t-test for every pair with Holm's correction."""
+    names = list(groups)
+    x = np.asarray([np.asarray(groups[n], dtype=np.float64) for n in names])
+    if x.ndim != 2 or len(names) < 3 or x.shape[1] < 2:
+        raise ValueError(f"a repeated-measures ANOVA needs >= 3 groups of one length >= 2, got {len(names)} groups "
+                         f"of lengths {[len(groups[n]) for n in names]}")
+    k, n = x.shape
+    grand = x.mean()
+    ss_groups = n * ((x.mean(1) - grand) ** 2).sum()
+    ss_items = k * ((x.mean(0) - grand) ** 2).sum()
+    ss_error = ((x - grand) ** 2).sum() - ss_groups - ss_items
+    df_between, df_error = k - 1, (k - 1) * (n - 1)
+    f = (ss_groups / df_between) / (ss_error / df_error) if ss_error > 0 else np.inf
+    pairs = []
+    for i in range(k):
+        for j in range(i + 1, k):
+            t = paired_t_test(x[i], x[j])
+            pairs.append({"a": names[i], "b": names[j], "mean_difference": t["mean_difference"], "t": t["t"],
+                          "df": t["df"], "p_uncorrected": t["p"]})
+    order = np.argsort([p["p_uncorrected"] for p in pairs])
+    running = 0.0
+    for rank, idx in enumerate(order):  # Holm: step down, adjusted p kept monotone
+        running = max(running, min(1.0, (len(pairs) - rank) * pairs[idx]["p_uncorrected"]))
+        pairs[idx]["p"] = running
+    return {"test": "repeated-measures ANOVA + paired t-tests (Holm)", "F": float(f), "df_between": df_between,
+            "df_within": df_error, "p": float(stats.f.sf(f, df_between, df_error)),
+            "means": {nm: float(v.mean()) for nm, v in zip(names, x)}, "pairs": pairs}
 
 
 def two_way_anova(values, a, b) -> dict:

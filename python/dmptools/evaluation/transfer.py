@@ -11,6 +11,7 @@ seeds never used in tuning, and never tune on it.
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,15 @@ from dmptools.digits.amnist import TRAIN_DIGITS, copy_map, read_images, source_i
 from dmptools.digits.generate import DigitSettings, generate_digits
 from dmptools.nets.classifier import DigitClassifier, predict, train_classifier
 
-PROTOCOL = {"n_per_digit": 2000, "epochs": 5, "lr": 0.05, "momentum": 0.9}  # 14,000 training images
+@dataclass(frozen=True)
+class Protocol:
+    """How the transfer classifier is trained: digits per class (2,000: 14,000 training images),
+    epochs and SGD settings."""
+
+    n_per_digit: int = 2000
+    epochs: int = 5
+    lr: float = 0.05
+    momentum: float = 0.9
 
 
 def amnist_train_digit_images(source: str | os.PathLike, image_size: int = 40) -> tuple[np.ndarray, np.ndarray]:
@@ -31,22 +40,25 @@ def amnist_train_digit_images(source: str | os.PathLike, image_size: int = 40) -
     return x, labels[keep].astype(np.int64)
 
 
-def protocol_classifier(style: str, seed: int = 0, n_per_digit: int = PROTOCOL["n_per_digit"],
-                        image_size: int = 40) -> tuple[DigitClassifier, int]:
-    """The classifier trained by PROTOCOL on the train split of generated ``style`` digits, and the
-    number of training images."""
-    train = generate_digits(DigitSettings(style=style, n_per_digit=n_per_digit, image_size=image_size, seed=seed))
+def protocol_classifier(style: str, seed: int = 0, protocol: Protocol = Protocol(),
+                        image_size: int = 40, natural: dict | None = None) -> tuple[DigitClassifier, int]:
+    """The classifier trained by ``protocol`` on the train split of generated ``style`` digits, and
+    the number of training images; ``natural``: the natural family's tables overridden
+    (``DigitSettings.natural``)."""
+    train = generate_digits(DigitSettings(style=style, n_per_digit=protocol.n_per_digit, image_size=image_size,
+                                          seed=seed, natural=natural))
     idx = train.indices("train")
-    clf = train_classifier(train.images[idx], train.labels[idx], epochs=PROTOCOL["epochs"], lr=PROTOCOL["lr"],
-                           momentum=PROTOCOL["momentum"], seed=seed)
+    clf = train_classifier(train.images[idx], train.labels[idx], epochs=protocol.epochs, lr=protocol.lr,
+                           momentum=protocol.momentum, seed=seed)
     return clf, len(idx)
 
 
-def classifier_transfer(style: str, amnist: str | os.PathLike, seed: int = 0,
-                        n_per_digit: int = PROTOCOL["n_per_digit"], image_size: int = 40) -> dict:
-    """Trains the classifier on the train split of generated ``style`` digits and returns its
-    accuracy on the real a-MNIST 3s and 5s and on generated s-MNIST test digits."""
-    clf, n_train = protocol_classifier(style, seed, n_per_digit, image_size)
+def classifier_transfer(style: str, amnist: str | os.PathLike, seed: int = 0, protocol: Protocol = Protocol(),
+                        image_size: int = 40, natural: dict | None = None) -> dict:
+    """Trains the classifier on the train split of generated ``style`` digits (``natural``: with
+    the natural family's tables overridden) and returns its accuracy on the real a-MNIST 3s and 5s
+    and on generated s-MNIST test digits."""
+    clf, n_train = protocol_classifier(style, seed, protocol, image_size, natural)
     real, real_labels = amnist_train_digit_images(amnist, image_size)
     smnist = generate_digits(DigitSettings(n_per_digit=200, image_size=image_size, seed=seed + 1))
     t = smnist.indices("test")
@@ -71,11 +83,11 @@ def affine_copies(images: np.ndarray, index: np.ndarray, copies: int, seed: int 
 
 
 def held_out_transfer(style: str, amnist: str | os.PathLike, seed: int, copies: int = 5,
-                      n_per_digit: int = PROTOCOL["n_per_digit"], image_size: int = 40) -> dict:
-    """The PROTOCOL classifier of ``style`` digits on every real a-MNIST digit: the 3s and 5s and
+                      protocol: Protocol = Protocol(), image_size: int = 40) -> dict:
+    """The ``protocol`` classifier of ``style`` digits on every real a-MNIST digit: the 3s and 5s and
     the held-out digits, each as originals and as ``copies`` affine copies per image. Accuracies,
     overall and per digit."""
-    clf, n_train = protocol_classifier(style, seed, n_per_digit, image_size)
+    clf, n_train = protocol_classifier(style, seed, protocol, image_size)
     index, labels, images = read_images(Path(amnist) / "images.npz")
     x = np.stack([source_image(a, image_size) for a in images])
     sets = {"originals": (x, labels), "affine": (affine_copies(x, index, copies), np.repeat(labels, copies))}

@@ -91,9 +91,11 @@ def fit_pca(train: np.ndarray, n_components: int = 3) -> LatentSpace:
     return LatentSpace("pca", st, PCA(n_components=n_components).fit(st(train)))
 
 
-def fit_autoencoder(train: np.ndarray, val: np.ndarray, activation: str = "tanh", epochs: int = 3000,
-                    lr: float = 1e-3, batch_size: int = 128, patience: int = 200, seed: int = 0) -> LatentSpace:
-    """Adam on the mean squared error of standardised parameters; the best-validation weights."""
+def fit_autoencoder(train: np.ndarray, val: np.ndarray, activation: str = "tanh", *, epochs: int, patience: int,
+                    lr: float = 1e-3, batch_size: int = 128, seed: int = 0) -> LatentSpace:
+    """Adam on the mean squared error of standardised parameters, at most ``epochs``, stopped when
+    the validation error has not improved for ``patience``; the best-validation weights. (The
+    experiments' epochs and patience: dmptools.experiments.configs.Latent.)"""
     st = Standardiser(train)
     torch.manual_seed(seed)
     model = Autoencoder(activation=activation)

@@ -7,7 +7,8 @@ prediction. docs/training.md describes the run layout and the checkpoint format.
 from dmptools.training.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from dmptools.training.config import LOSSES, TrainConfig
 from dmptools.training.data import Split, TrainingData, translate_params
-from dmptools.training.loop import METRICS, RunError, train
+from dmptools.training.loop import train
+from dmptools.training.rundir import METRICS, RunError
 from dmptools.training.run import Run, load_run
 
 __all__ = ["CheckpointError", "LOSSES", "METRICS", "Run", "RunError", "Split", "TrainConfig", "TrainingData",

@@ -11,9 +11,7 @@ uninterrupted run would have.
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
 import json
 import math
 import os
@@ -27,38 +25,20 @@ import torch
 import dmptools
 from dmptools import nets
 from dmptools.digits.dataset import load_dataset
-from dmptools.fileio import atomic_file, writable_dir
+from dmptools.fileio import file_sha256
 from dmptools.training.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from dmptools.training.config import TrainConfig
 from dmptools.training.data import TrainingData
 from dmptools.training.distributed import World, setup, teardown
 from dmptools.training.losses import sample_errors_px, sample_losses
+from dmptools.training.rundir import (RUN_FORMAT, RUN_VERSION, RunError, check_run_dir, plain,
+                                       read_run_config, write_metrics, write_text_atomic)
 
-RUN_FORMAT = "dmptools-run"
-RUN_VERSION = 1
-METRICS = ("epoch", "phase", "train_loss", "val_loss", "val_error_px", "lr", "seconds")
 RUNTIME_OPTIONS = ("device", "threads")  # may differ on resume: they do not change what is computed
-
-
-class RunError(ValueError):
-    """A run directory that cannot be written, resumed or read."""
-
-
-def plain(value):
-    """JSON round trip: tuples become lists, so stored and fresh values compare equal."""
-    return json.loads(json.dumps(value))
 
 
 def _seed(*keys: int) -> int:
     return int(np.random.SeedSequence([k & 0xFFFFFFFF for k in keys]).generate_state(1)[0])
-
-
-def file_sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 22), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def weights_digest(model: torch.nn.Module) -> int:
@@ -76,49 +56,6 @@ def pick_device(name: str) -> torch.device:
     if name.startswith("cuda") and not torch.cuda.is_available():
         raise RunError(f"--device {name}: no CUDA device is available")
     return torch.device(name)
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    with atomic_file(path) as f:
-        f.write(text.encode())
-
-
-def write_metrics(path: Path, rows: list[dict]) -> None:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=METRICS, lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in r.items()})
-    write_text_atomic(path, buf.getvalue())
-
-
-def check_run_dir(out: Path, resume: bool) -> None:
-    """Refuses an unusable --out before any work is done."""
-    if str(out) in ("", "."):
-        raise RunError("--out must name a run directory")
-    if out.exists() and not out.is_dir():
-        raise RunError(f"--out {out} exists and is not a directory")
-    if resume:
-        if not (out / "config.json").is_file():
-            raise RunError(f"cannot resume {out}: it has no config.json")
-    elif out.is_dir() and any((out / n).exists() for n in ("config.json", "last.pt", "best.pt")):
-        raise RunError(f"{out} already holds a run: pass --resume to continue it, or choose another --out")
-    writable_dir(out, RunError)
-
-
-def read_run_config(run: Path) -> dict:
-    """The run's config.json, checked for format and version."""
-    path = run / "config.json"
-    try:
-        doc = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise RunError(f"{path} is not readable JSON: {e}") from e
-    if not isinstance(doc, dict) or doc.get("format") != RUN_FORMAT or doc.get("version") != RUN_VERSION:
-        raise RunError(f"{path} is not a dmptools run of format version {RUN_VERSION}")
-    for key in ("options", "dataset", "model"):
-        if not isinstance(doc.get(key), dict):
-            raise RunError(f"{path} lacks {key!r}")
-    return doc
 
 
 class _Loop:

@@ -13,7 +13,7 @@ from dmptools import nets
 from dmptools.primitives import ALDMP, DMP, _Spec
 from dmptools.training.checkpoint import load_checkpoint
 from dmptools.training.config import TrainConfig
-from dmptools.training.loop import RunError, plain, read_run_config
+from dmptools.training.rundir import RunError, plain, read_run_config
 
 
 @dataclass

@@ -8,7 +8,14 @@ worker process, so everything it needs comes through ``cfg``.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import fields
 from pathlib import Path
+
+
+def _settings(cls, cfg: dict):
+    """The settings dataclass ``cls`` from a step's configuration, every field given there (a
+    default lives in the class alone, and each one is in the step's key)."""
+    return cls(**{f.name: cfg[f.name] for f in fields(cls)})
 
 
 def digits(cfg: dict, out: Path) -> dict:
@@ -27,9 +34,8 @@ def amnist(cfg: dict, out: Path) -> dict:
     from dmptools.digits.amnist import import_amnist
 
     shares = {"split_fractions": tuple(cfg["split_fractions"])} if "split_fractions" in cfg else {}
-    data = import_amnist(cfg["source"], image_size=cfg.get("image_size", 40), copies=cfg.get("copies", 1),
-                         train_digits_only=cfg.get("train_digits_only", False), split_by=cfg.get("split_by", "source"),
-                         timing=cfg.get("timing", "human"), **shares)
+    options = {k: cfg[k] for k in ("train_digits_only", "split_by", "timing") if k in cfg}
+    data = import_amnist(cfg["source"], image_size=cfg["image_size"], copies=cfg["copies"], **options, **shares)
     data.save(out / "data.npz")
     return {"samples": len(data)}
 
@@ -44,15 +50,16 @@ def judge(cfg: dict, out: Path) -> dict:
 
 def classifier_transfer(cfg: dict, out: Path) -> dict:
     """The digit classifier trained on generated digits of one style, on real a-MNIST 3s and 5s."""
+    from dmptools.evaluation.transfer import Protocol
     from dmptools.evaluation.transfer import classifier_transfer as measure
 
-    return measure(cfg["style"], cfg["amnist"], seed=cfg.get("seed", 0), n_per_digit=cfg["n_per_digit"])
+    return measure(cfg["style"], cfg["amnist"], seed=cfg["seed"], protocol=Protocol(n_per_digit=cfg["n_per_digit"]))
 
 
 def train(cfg: dict, out: Path) -> dict:
     """A training run (``dmptools train``) into ``out/run``."""
     from dmptools.training.config import TrainConfig
-    from dmptools.training.loop import train as train_run
+    from dmptools.training import train as train_run
 
     summary = train_run(TrainConfig.from_dict(cfg), out / "run")
     return {"best_epoch": summary.get("best_epoch"), "epochs": summary.get("epochs_run"),
@@ -73,7 +80,8 @@ def compare(cfg: dict, out: Path) -> dict:
     """``dmptools eval compare``: the runs' errors on the same samples and the test between them."""
     from dmptools.evaluation.report import compare_runs
 
-    r = compare_runs(cfg["runs"], cfg["data"], cfg.get("split", "test"), out=out, names=cfg["names"], threads=1)
+    r = compare_runs(cfg["runs"], cfg["data"], cfg.get("split", "test"), out=out, names=cfg["names"], threads=1,
+                     paired=cfg.get("test") == "paired")
     return {"errors": r["errors"], "test": r["test"]}
 
 
@@ -81,7 +89,7 @@ def throwing_data(cfg: dict, out: Path) -> dict:
     """``gen-data throwing`` on the 3.4.1 grid at ``per_metre`` targets per metre."""
     from dmptools.throwing.dataset import generate_dataset
 
-    data = generate_dataset(per_metre=cfg["per_metre"], seed=cfg.get("seed", 0))
+    data = generate_dataset(per_metre=cfg["per_metre"], seed=cfg["seed"])
     data.save(out / "data.npz")
     return {"throws": len(data), "targets": data.manifest["targets_asked"],
             "max_fit_error_rad": float(data.dmp_error.max())}
@@ -89,35 +97,34 @@ def throwing_data(cfg: dict, out: Path) -> dict:
 
 def throwing_latent(cfg: dict, out: Path) -> dict:
     """``throw-rl latent``: the AE, linear AE and PCA spaces and Table 3.1."""
-    from dmptools.throwing.experiments import latent_experiment
+    from dmptools.experiments.configs import Latent
+    from dmptools.experiments.throwing import latent_experiment
 
-    return latent_experiment(cfg["data"], out, epochs=cfg["epochs"], patience=cfg.get("patience", 50),
-                             seed=cfg.get("seed", 0))
+    return latent_experiment(cfg["data"], out, _settings(Latent, cfg))
 
 
 def throwing_gpr(cfg: dict, out: Path) -> dict:
     """``throw-rl gpr``: Table 3.2, each prediction thrown in MuJoCo."""
-    from dmptools.throwing.experiments import gpr_table_experiment
+    from dmptools.experiments.configs import GPR
+    from dmptools.experiments.throwing import gpr_table_experiment
 
-    table = gpr_table_experiment(cfg["latent"], out, seed=cfg.get("seed", 0), n_train=cfg.get("n_train", 10),
-                                 n_test=cfg.get("n_test", 7))
-    return {"table_3_2": table}
+    return {"table_3_2": gpr_table_experiment(cfg["latent"], out, _settings(GPR, cfg))}
 
 
 def throwing_rl(cfg: dict, out: Path) -> dict:
     """``throw-rl rl``: rollouts to the first hit (Fig. 3.10), sessions in this process."""
-    from dmptools.throwing.experiments import rl_experiment
+    from dmptools.experiments.configs import RL
+    from dmptools.experiments.throwing import rl_experiment
 
-    summary = rl_experiment(cfg["data"], cfg["latent"], out, runs=cfg["runs"], max_rollouts=cfg["max_rollouts"], jobs=1)
-    return {"summary": summary}
+    return {"summary": rl_experiment(cfg["data"], cfg["latent"], out, _settings(RL, cfg), jobs=1)}
 
 
 def throwing_augment(cfg: dict, out: Path) -> dict:
     """``throw-rl augment``: incremental dataset augmentation (Fig. 3.14)."""
-    from dmptools.throwing.experiments import augmentation_experiment
+    from dmptools.experiments.configs import Augment
+    from dmptools.experiments.throwing import augmentation_experiment
 
-    summary = augmentation_experiment(cfg["data"], cfg["latent"], out, cfg["repetitions"], cfg["additions"], jobs=1)
-    return {"summary": summary}
+    return {"summary": augmentation_experiment(cfg["data"], cfg["latent"], out, _settings(Augment, cfg), jobs=1)}
 
 
 KINDS: dict[str, Callable[[dict, Path], dict]] = {

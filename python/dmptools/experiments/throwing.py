@@ -1,8 +1,11 @@
-"""The throwing experiments of chapter 3 as functions that write results beside their figures.
+"""The throwing experiments of chapter 3 as functions that write their results (.md, .json,
+.csv, .png) into a folder, and the one renderer of each result (``*_table``), which the .md file,
+the reproduce report and ``dmptools throw-rl`` all print. The methods are in dmptools.throwing.
 
 ``latent_experiment``: the autoencoder, its linear ablation and PCA on the training split of a
 throwing dataset; the reproduction errors (3.32) on its test split (Table 3.1) and the latent
-space of the autoencoder coloured by target distance (Fig. 3.7).
+space of the autoencoder coloured by target distance (Fig. 3.7). ``gpr_table_experiment``: Table
+3.2 and Fig. 3.13. ``rl_experiment``: Figs. 3.9 and 3.10. ``augmentation_experiment``: Fig. 3.14.
 """
 
 from __future__ import annotations
@@ -17,11 +20,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from dmptools.experiments.configs import GPR, RL, Augment, Latent
+from dmptools.experiments.published import TABLE_3_1, TABLE_3_2
 from dmptools.fileio import atomic_file, save_figure, writable_dir
 from dmptools.throwing.dataset import load_dataset
 from dmptools.throwing.latent import fit_autoencoder, fit_pca, reproduction_errors
 
-PUBLISHED_TABLE_3_1 = {"ae-tanh": (0.0157, 0.0003), "pca": (0.0781, 0.0016), "ae-linear": (0.0516, 0.0019)}
 NAMES = {"ae-tanh": "AE", "pca": "PCA", "ae-linear": "AE with linear activation functions"}
 
 
@@ -30,11 +34,12 @@ def _write(path: Path, data: bytes) -> None:
         f.write(data)
 
 
-def latent_experiment(data_path: str | os.PathLike, out: str | os.PathLike, epochs: int = 500, patience: int = 50,
-                      seed: int = 0, progress: Callable[[str], None] | None = None) -> dict:
+def latent_experiment(data_path: str | os.PathLike, out: str | os.PathLike, config: Latent = Latent(),
+                      progress: Callable[[str], None] | None = None) -> dict:
     """Writes latent.md, latent.json, latent.csv (per test DMP), latent.png and the fitted spaces
     (ae-tanh.pt, ae-linear.pt: tensors only; pca.npz) into ``out``. Returns the table."""
     out = writable_dir(out)
+    epochs, patience, seed = config.epochs, config.patience, config.seed
     data = load_dataset(data_path)
     P = data.dmp_params
     train, val, test = (P[data.split == k] for k in (0, 1, 2))
@@ -47,15 +52,13 @@ def latent_experiment(data_path: str | os.PathLike, out: str | os.PathLike, epoc
         spaces[f"ae-{act}"] = fit_autoencoder(train, val, act, epochs=epochs, patience=patience, seed=seed)
     errors = {k: reproduction_errors(data.spec, test, s.decode(s.encode(test))) for k, s in spaces.items()}
     table = {k: {"mean_rad": float(e.mean()), "std_rad": float(e.std(ddof=1)), "n_test": int(len(e)),
-                 "published": PUBLISHED_TABLE_3_1[k]} for k, e in errors.items()}
+                 "published": TABLE_3_1[k]} for k, e in errors.items()}
     result = {"dataset": str(Path(data_path).resolve()), "n_train": len(train), "n_val": len(val),
-              "epochs": epochs, "seed": seed, "table_3_1": table}
+              "epochs": epochs, "patience": patience, "seed": seed, "table_3_1": table}
     _write(out / "latent.json", (json.dumps(result, indent=2) + "\n").encode())
     lines = ["# Reproduction errors of the latent spaces (Table 3.1)", "",
              f"Test split: {len(test)} throws; eq. (3.32), mean ± std over the test DMPs, joint space.", "",
-             "| latent space | joint trajectory error, rad | dissertation |", "|---|---|---|"]
-    lines += [f"| {NAMES[k]} | {v['mean_rad']:.4f} ± {v['std_rad']:.4f} | {v['published'][0]:.4f} ± "
-              f"{v['published'][1]:.4f} |" for k, v in table.items()]
+             *latent_table(table)]
     _write(out / "latent.md", ("\n".join(lines) + "\n\n![latent space](latent.png)\n").encode())
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -93,16 +96,23 @@ def _latent_figure(z: np.ndarray, distance: np.ndarray, path: Path) -> None:
     save_figure(fig, path)
 
 
-PUBLISHED_TABLE_3_2 = {"dmp": (0.046, 0.029), "ae-tanh": (0.024, 0.015), "pca": (0.030, 0.019)}
+def latent_table(table: dict) -> list[str]:
+    """Table 3.1 in Markdown: each space's error beside the dissertation's."""
+    return ["| latent space (3 dimensions) | joint trajectory error, rad | dissertation |", "|---|---|---|",
+            *(f"| {NAMES[k]} | {v['mean_rad']:.4f} ± {v['std_rad']:.4f} | {v['published'][0]:.4f} ± "
+              f"{v['published'][1]:.4f} |" for k, v in table.items())]
+
+
 GPR_NAMES = {"dmp": "GPR in DMP parameter space", "ae-tanh": "GPR in AE-based latent space",
              "pca": "GPR in PCA-based latent space"}
 
 
-def gpr_table_experiment(latent_dir: str | os.PathLike, out: str | os.PathLike, seed: int = 0,
-                         progress: Callable[[str], None] | None = None, n_train: int = 10, n_test: int = 7) -> dict:
+def gpr_table_experiment(latent_dir: str | os.PathLike, out: str | os.PathLike, config: GPR = GPR(),
+                         progress: Callable[[str], None] | None = None) -> dict:
     """Table 3.2 and Fig. 3.13: GPR trained on the 10 x 10 grid, tested on the 7 x 7 grid in
     between (``n_train``, ``n_test`` per side), in the DMP space and in the AE and PCA spaces of
     ``latent_dir``; gpr.md, gpr.json, gpr.csv and gpr.png in ``out``."""
+    seed, n_train, n_test = config.seed, config.n_train, config.n_test
     from dmptools.throwing.gpr import gpr_experiment
     from dmptools.throwing.latent import load_latent_spaces
 
@@ -112,15 +122,13 @@ def gpr_table_experiment(latent_dir: str | os.PathLike, out: str | os.PathLike, 
                          n_train=n_train, n_test=n_test)
     table = {k: {"mean_m": float(v["errors"].mean()), "std_m": float(v["errors"].std(ddof=1)),
                  "n_test": int(len(v["errors"])), "n_train": v["n_train"], "kernel": v["kernel"],
-                 "published": PUBLISHED_TABLE_3_2[k]} for k, v in res.items()}
+                 "published": TABLE_3_2[k]} for k, v in res.items()}
     _write(out / "gpr.json", (json.dumps({"latent": str(Path(latent_dir).resolve()), "seed": seed,
                                            "table_3_2": table}, indent=2) + "\n").encode())
     lines = ["# GPR throwing errors (Table 3.2)", "",
              "Distance between the target and the closest point of the simulated ball flight, m; "
              f"{n_test} x {n_test} test targets.",
-             "", "| space | throwing error, m | dissertation |", "|---|---|---|"]
-    lines += [f"| {GPR_NAMES[k]} | {v['mean_m']:.3f} ± {v['std_m']:.3f} | {v['published'][0]:.3f} ± "
-              f"{v['published'][1]:.3f} |" for k, v in table.items()]
+             "", *gpr_table(table)]
     _write(out / "gpr.md", ("\n".join(lines) + "\n\n![errors](gpr.png)\n").encode())
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -131,6 +139,13 @@ def gpr_table_experiment(latent_dir: str | os.PathLike, out: str | os.PathLike, 
     _write(out / "gpr.csv", buf.getvalue().encode())
     _gpr_figure(res, out / "gpr.png")
     return table
+
+
+def gpr_table(table: dict) -> list[str]:
+    """Table 3.2 in Markdown: each space's throwing error beside the dissertation's."""
+    return ["| space | throwing error, m | dissertation |", "|---|---|---|",
+            *(f"| {GPR_NAMES[k]} | {v['mean_m']:.3f} ± {v['std_m']:.3f} | {v['published'][0]:.3f} ± "
+              f"{v['published'][1]:.3f} |" for k, v in table.items())]
 
 
 def _gpr_figure(res: dict, path: Path) -> None:
@@ -193,10 +208,10 @@ def _run_jobs(fn, work: list, setup_args: tuple, jobs: int, progress) -> list:
     return results
 
 
-def _rl_job(job: tuple[str, int, int, int]) -> tuple[str, int, int, list[float], int | None]:
+def _rl_job(job: tuple[str, int, int, int, int]) -> tuple[str, int, int, list[float], int | None]:
     from dmptools.throwing.rl import rl_run
 
-    space, ti, run, max_rollouts = job
+    space, ti, run, max_rollouts, seed = job
     w = _WORKER
     data, p0 = w["data"], w["p0"]
     if space == "dmp":
@@ -206,17 +221,22 @@ def _rl_job(job: tuple[str, int, int, int]) -> tuple[str, int, int, list[float],
         theta0, spread, decode = s.encode(p0[None])[0], s.encode(data.dmp_params).std(0), s.decode
         bounds = (-1.0, 1.0) if space.startswith("ae") else None
     r = rl_run(w["sim"], data.spec, theta0, RL_SIGMA[space] * spread, RL_TARGETS[ti], decode=decode, bounds=bounds,
-               seed=1000 * ti + run, max_rollouts=max_rollouts, m_best=3)
+               seed=100_000 * seed + 1000 * ti + run, max_rollouts=max_rollouts, m_best=3)
     return space, ti, run, r.misses.tolist(), r.first_hit
 
 
 def rl_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, out: str | os.PathLike,
-                  runs: int = 15, max_rollouts: int = 100, jobs: int = 2, start=(2.5, 0.75),
+                  config: RL = RL(), jobs: int = 2, start=(2.5, 0.75),
                   progress: Callable[[int, int], None] | None = None) -> dict:
-    """Figs. 3.9 / 3.10: RL in the three spaces, ``runs`` sessions per target from one initial
-    throw, in ``jobs`` worker processes (one thread each); rl.csv, rl.json, rl.md, rl.png."""
+    """Figs. 3.9 / 3.10: RL in the three spaces, ``config.runs`` sessions per target from one
+    initial throw, in ``jobs`` worker processes (one thread each); rl.csv, rl.json, rl.md, rl.png.
+    The summary has, per space, every session's rollouts to the first hit (the maximum where it
+    never hit), in the same order of (target, session) for every space: sessions of one (target,
+    session) share their random seed."""
     out = writable_dir(out)
-    work = [(s, ti, r, max_rollouts) for s in RL_SIGMA for ti in range(len(RL_TARGETS)) for r in range(runs)]
+    runs, max_rollouts = config.runs, config.max_rollouts
+    work = [(s, ti, r, max_rollouts, config.seed) for s in RL_SIGMA for ti in range(len(RL_TARGETS))
+            for r in range(runs)]
     results = _run_jobs(_rl_job, work, (str(data_path), str(latent_dir), tuple(start)), jobs, progress)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -230,18 +250,24 @@ def rl_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, o
         hits = [h if h is not None else max_rollouts for s, _, _, _, h in results if s == space]
         n_hit = sum(1 for s, _, _, _, h in results if s == space and h is not None)
         summary[space] = {"rollouts_to_first_hit_mean": float(np.mean(hits)), "std": float(np.std(hits, ddof=1))
-                          if len(hits) > 1 else 0.0, "hit_share": n_hit / len(hits), "sessions": len(hits)}
+                          if len(hits) > 1 else 0.0, "hit_share": n_hit / len(hits), "sessions": len(hits),
+                          "first_hits": hits}
     _write(out / "rl.json", (json.dumps({"targets": RL_TARGETS, "runs": runs, "max_rollouts": max_rollouts,
-                                          "sigma": RL_SIGMA, "summary": summary}, indent=2) + "\n").encode())
+                                          "seed": config.seed, "sigma": RL_SIGMA, "summary": summary},
+                                         indent=2) + "\n").encode())
     lines = ["# Reinforcement learning in the three spaces (Figs. 3.9, 3.10)", "",
              f"{len(RL_TARGETS)} targets x {runs} sessions per space, at most {max_rollouts} rollouts; a hit is a "
-             "miss under 2 cm (sessions without a hit count as the maximum).", "",
-             "| space | rollouts to the first hit | sessions that hit |", "|---|---|---|"]
-    lines += [f"| {RL_NAMES[k]} | {v['rollouts_to_first_hit_mean']:.1f} ± {v['std']:.1f} | "
-              f"{100 * v['hit_share']:.0f} % |" for k, v in summary.items()]
+             "miss under 2 cm (sessions without a hit count as the maximum).", "", *rl_table(summary)]
     _write(out / "rl.md", ("\n".join(lines) + "\n\n![convergence](rl.png)\n").encode())
     _rl_figure(results, max_rollouts, summary, out / "rl.png")
     return summary
+
+
+def rl_table(summary: dict) -> list[str]:
+    """Fig. 3.10 in Markdown: rollouts to the first hit and the share of sessions that hit, per space."""
+    return ["| space | rollouts to the first hit | sessions that hit |", "|---|---|---|",
+            *(f"| {RL_NAMES[k]} | {v['rollouts_to_first_hit_mean']:.1f} ± {v['std']:.1f} | "
+              f"{100 * v['hit_share']:.0f} % |" for k, v in summary.items())]
 
 
 def _rl_figure(results, max_rollouts: int, summary: dict, path: Path) -> None:
@@ -278,21 +304,23 @@ def _rl_figure(results, max_rollouts: int, summary: dict, path: Path) -> None:
 PENALTY_PLOT = 2.0  # non-executable throws (10 m) are drawn at 2 m
 
 
-def _aug_job(job: tuple[str, int, int]) -> tuple[str, int, list[float]]:
+def _aug_job(job: tuple[str, int, int, int]) -> tuple[str, int, list[float]]:
     from dmptools.throwing.gpr import augmentation_run
 
-    space, rep, additions = job
+    space, rep, additions, seed = job
     w = _WORKER
     sp = None if space == "dmp" else w["spaces"][space]
-    return space, rep, augmentation_run(sp, w["data"].arm, seed=rep, additions=additions).tolist()
+    return space, rep, augmentation_run(sp, w["data"].arm, seed=1000 * seed + rep, additions=additions).tolist()
 
 
 def augmentation_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, out: str | os.PathLike,
-                            repetitions: int = 20, additions: int = 50, jobs: int = 2,
+                            config: Augment = Augment(), jobs: int = 2,
                             progress: Callable[[int, int], None] | None = None) -> dict:
-    """Algorithm 3.1 / Fig. 3.14 in the three spaces; aug.csv, aug.json, aug.md, aug.png in ``out``."""
+    """Algorithm 3.1 / Fig. 3.14 in the three spaces; aug.csv, aug.json, aug.md, aug.png in ``out``.
+    Repetition r draws the same targets in every space (paired)."""
     out = writable_dir(out)
-    work = [(s, r, additions) for s in RL_SIGMA for r in range(repetitions)]
+    repetitions, additions = config.repetitions, config.additions
+    work = [(s, r, additions, config.seed) for s in RL_SIGMA for r in range(repetitions)]
     results = _run_jobs(_aug_job, work, (str(data_path), str(latent_dir), (2.5, 0.75)), jobs, progress)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -304,16 +332,23 @@ def augmentation_experiment(data_path: str | os.PathLike, latent_dir: str | os.P
     curves = {s: np.array([m for sp, _, m in results if sp == s]) for s in RL_SIGMA}
     tail = max(1, additions // 5)
     summary = {s: {"first_10_mean_m": float(c[:, :10].mean()), "last_mean_m": float(c[:, -tail:].mean()),
-                   "last_n": tail, "repetitions": len(c)} for s, c in curves.items()}
-    _write(out / "aug.json", (json.dumps({"repetitions": repetitions, "additions": additions, "summary": summary},
-                                         indent=2) + "\n").encode())
+                   "last_n": tail, "repetitions": len(c), "last_by_repetition": c[:, -tail:].mean(1).tolist()}
+               for s, c in curves.items()}
+    _write(out / "aug.json", (json.dumps({"repetitions": repetitions, "additions": additions, "seed": config.seed,
+                                          "summary": summary}, indent=2) + "\n").encode())
     lines = ["# Incremental dataset augmentation (Algorithm 3.1, Fig. 3.14)", "",
              f"{repetitions} repetitions per space, 4 initial throws, {additions} random targets each.", "",
-             f"| space | mean miss, first 10 throws, m | mean miss, last {tail}, m |", "|---|---|---|"]
-    lines += [f"| {RL_NAMES[k]} | {v['first_10_mean_m']:.3f} | {v['last_mean_m']:.3f} |" for k, v in summary.items()]
+             *augment_table(summary)]
     _write(out / "aug.md", ("\n".join(lines) + "\n\n![augmentation](aug.png)\n").encode())
     _aug_figure(curves, out / "aug.png")
     return summary
+
+
+def augment_table(summary: dict) -> list[str]:
+    """Fig. 3.14 in Markdown: the mean miss over the first 10 added throws and over the last ones."""
+    tail = next(iter(summary.values()))["last_n"]
+    return [f"| space | mean miss, first 10 added, m | mean miss, last {tail}, m |", "|---|---|---|",
+            *(f"| {RL_NAMES[k]} | {v['first_10_mean_m']:.3f} | {v['last_mean_m']:.3f} |" for k, v in summary.items())]
 
 
 def _aug_figure(curves: dict, path: Path) -> None:

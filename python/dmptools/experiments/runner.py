@@ -132,7 +132,7 @@ def critical_chains(steps: list[Step]) -> dict[str, float]:
 
 
 def _run_step(kind: str, config: dict, folder: str) -> tuple[dict, float]:
-    from dmptools.reproduce.steps import KINDS
+    from dmptools.experiments.steps import KINDS
 
     t0 = time.perf_counter()
     result = KINDS[kind](config, Path(folder))
@@ -148,7 +148,7 @@ def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads:
     (seconds) and "failed" (error). A failed step stops the steps that read from it; the others
     finish, then ReproduceError names the failures.
     """
-    from dmptools.reproduce.steps import KINDS
+    from dmptools.experiments.steps import KINDS
 
     steps = order(steps)
     bad = sorted({s.kind for s in steps} - set(KINDS))

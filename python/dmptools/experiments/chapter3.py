@@ -1,0 +1,230 @@
+"""Chapter 3's experiments (Tables 3.1, 3.2, Figs. 3.10, 3.14): the steps at a scale, one
+replicate per latent-space training seed, the cells, the checks of the dissertation's claims, and
+the report sections (each table drawn by the renderer that its .md file and the CLI use)."""
+
+from __future__ import annotations
+
+import csv
+import statistics
+from dataclasses import asdict, replace
+from pathlib import Path
+
+from dmptools.experiments import published as pub
+from dmptools.experiments import verdicts as v
+from dmptools.experiments.configs import Scale
+from dmptools.experiments.runner import Step
+from dmptools.experiments.sections import Section, section, seed_suffix
+from dmptools.experiments.throwing import RL_NAMES, augment_table, gpr_table, latent_table, rl_table
+from dmptools.experiments.verdicts import Sample, Verdict
+
+
+def _throwing(sc: Scale) -> list[Step]:
+    t = sc.throwing
+    steps = [Step("throwing", "throwing-data", asdict(t), cost=t.per_metre / 64)]
+    for s in sc.throwing_seeds:
+        steps.append(Step(f"throwing-latent{seed_suffix(s)}", "throwing-latent",
+                          {"data": "@throwing/data.npz", **asdict(replace(sc.latent, seed=s))}, cost=0.6))
+    return steps
+
+
+def _seeds_text(sc: Scale) -> str:
+    seeds = sc.throwing_seeds
+    return (f"Mean ± sd over latent-space seeds {', '.join(map(str, seeds))} (each a whole replicate)."
+            if len(seeds) > 1 else "One latent-space seed.")
+
+
+def _seed_sample(values: list[float], sc: Scale) -> Sample:
+    return Sample.of(values, "seeds", pairs="seeds " + ",".join(map(str, sc.throwing_seeds)))
+
+
+def _csv_columns(ctx: dict, step: str, file: str, columns: list[str]) -> dict[str, list[float]] | None:
+    """Columns of a finished step's per-item CSV, or None where it is not at hand."""
+    root = ctx.get("steps")
+    if root is None:
+        return None
+    try:
+        with open(Path(root) / step / file, newline="") as f:
+            rows = list(csv.DictReader(f))
+        return {c: [float(r[c]) for r in rows] for c in columns} if rows else None
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def _mean_sd(values: list[float]) -> tuple[float, float]:
+    return statistics.fmean(values), statistics.stdev(values) if len(values) > 1 else 0.0
+
+
+def _table_cells(tables: list[dict], sc: Scale, ctx: dict, mean: str, std: str, step: str, file: str,
+                 unit: str, pairs: str) -> dict[str, Sample]:
+    """Per space: the seeds' means where there are several seeds, else the per-item errors of the
+    one run's CSV (column ``error_<space>_<unit of the mean>``), else its summary."""
+    names = list(tables[0])
+    if len(tables) > 1:
+        return {k: _seed_sample([t[k][mean] for t in tables], sc) for k in names}
+    column = lambda k: f"error_{k}_{mean.rsplit('_', 1)[1]}"
+    cols = _csv_columns(ctx, step, file, [column(k) for k in names])
+    if cols is None:
+        return {k: Sample.summary(t[mean], t[std], t["n_test"], unit) for k, t in tables[0].items()}
+    return {k: Sample.of(cols[column(k)], unit, pairs=pairs) for k in names}
+
+
+def _shown(tables: list[dict], mean: str, std: str) -> dict:
+    """The table to render: one seed's, or over seeds the mean and sd of the seeds' means."""
+    if len(tables) == 1:
+        return tables[0]
+    return {k: {**tables[0][k], **dict(zip((mean, std), _mean_sd([t[k][mean] for t in tables])))} for k in tables[0]}
+
+
+# ---------------------------------------------------------------- Table 3.1
+
+
+def table_3_1_steps(sc: Scale, ctx: dict) -> list[Step]:
+    return _throwing(sc)
+
+
+def _latents(res: dict, sc: Scale) -> list[dict]:
+    return [res[f"throwing-latent{seed_suffix(s)}"]["table_3_1"] for s in sc.throwing_seeds]
+
+
+def table_3_1_cells(res: dict, sc: Scale, ctx: dict) -> dict[str, Sample]:
+    return _table_cells(_latents(res, sc), sc, ctx, "mean_rad", "std_rad", "throwing-latent", "latent.csv",
+                        "test DMPs", "throwing test DMPs")
+
+
+def published_3_1() -> dict[str, Sample]:
+    return {k: Sample.summary(*x, pub.N_TEST_DMPS, "test DMPs") for k, x in pub.TABLE_3_1.items()}
+
+
+def table_3_1_checks(cells: dict[str, Sample]) -> list[Verdict]:
+    return [v.less(cells["ae-tanh"], cells["pca"], "the AE reproduces the DMPs better than PCA"),
+            v.less(cells["ae-tanh"], cells["ae-linear"], "the AE beats its ablation with linear activations"),
+            v.less(cells["ae-linear"], cells["pca"], "the linear AE still beats PCA")]
+
+
+def table_3_1_report(res: dict, sc: Scale, ctx: dict) -> Section:
+    tables = _latents(res, sc)
+    shown = _shown(tables, "mean_rad", "std_rad")
+    lines = [f"{res['throwing']['throws']} executable throws of {res['throwing']['targets']} targets; "
+             f"{tables[0]['ae-tanh']['n_test']} test throws. " + _seeds_text(sc), "", *latent_table(shown), "",
+             "![latent space](steps/throwing-latent/latent.png)"]
+    return section(lines, table_3_1_checks(table_3_1_cells(res, sc, ctx)), "AE < linear AE < PCA")
+
+
+# ---------------------------------------------------------------- Table 3.2
+
+
+def table_3_2_steps(sc: Scale, ctx: dict) -> list[Step]:
+    return [*_throwing(sc), *(Step(f"throwing-gpr{seed_suffix(s)}", "throwing-gpr", {
+        "latent": f"@throwing-latent{seed_suffix(s)}", **asdict(replace(sc.gpr, seed=s))}, cost=0.4)
+        for s in sc.throwing_seeds)]
+
+
+def _gprs(res: dict, sc: Scale) -> list[dict]:
+    return [res[f"throwing-gpr{seed_suffix(s)}"]["table_3_2"] for s in sc.throwing_seeds]
+
+
+def table_3_2_cells(res: dict, sc: Scale, ctx: dict) -> dict[str, Sample]:
+    return _table_cells(_gprs(res, sc), sc, ctx, "mean_m", "std_m", "throwing-gpr", "gpr.csv", "test throws",
+                        "GPR test targets")
+
+
+def published_3_2() -> dict[str, Sample]:
+    return {k: Sample.summary(*x, pub.N_TEST_THROWS, "test throws") for k, x in pub.TABLE_3_2.items()}
+
+
+def table_3_2_checks(cells: dict[str, Sample]) -> list[Verdict]:
+    """The orderings the dissertation's own numbers establish. AE < PCA is not among them (Welch
+    p = 0.09 on its 49 throws, its per-throw errors unpublished): reported, not checked."""
+    return [v.less(cells["ae-tanh"], cells["dmp"], "GPR in the AE space beats the DMP space"),
+            v.less(cells["pca"], cells["dmp"], "GPR in the PCA space beats the DMP space")]
+
+
+def table_3_2_report(res: dict, sc: Scale, ctx: dict) -> Section:
+    shown = _shown(_gprs(res, sc), "mean_m", "std_m")
+    n = sc.gpr
+    cells = table_3_2_cells(res, sc, ctx)
+    ae_pca = v.less(cells["ae-tanh"], cells["pca"], "AE < PCA")
+    published = published_3_2()
+    lines = [f"GPR trained on {n.n_train} x {n.n_train} targets, tested on the {n.n_test} x {n.n_test} in between, "
+             "every prediction thrown in MuJoCo. " + _seeds_text(sc), "", *gpr_table(shown), "",
+             f"AE against PCA, not checked: here {ae_pca.statistic} ({ae_pca.outcome}); the dissertation's own numbers "
+             f"do not establish it ({v.compare(published['ae-tanh'], published['pca'])[0]} on its 49 throws).", "",
+             "![GPR errors](steps/throwing-gpr/gpr.png)"]
+    return section(lines, table_3_2_checks(cells), "AE < DMP and PCA < DMP")
+
+
+# ---------------------------------------------------------------- Fig. 3.10
+
+
+def fig_3_10_steps(sc: Scale, ctx: dict) -> list[Step]:
+    return [*_throwing(sc), *(Step(f"throwing-rl{seed_suffix(s)}", "throwing-rl", {
+        "data": "@throwing/data.npz", "latent": f"@throwing-latent{seed_suffix(s)}", **asdict(replace(sc.rl, seed=s))},
+        cost=0.25 * sc.rl.runs) for s in sc.throwing_seeds)]
+
+
+def _rls(res: dict, sc: Scale) -> list[dict]:
+    return [res[f"throwing-rl{seed_suffix(s)}"]["summary"] for s in sc.throwing_seeds]
+
+
+def fig_3_10_cells(res: dict, sc: Scale, ctx: dict) -> dict[str, Sample]:
+    runs = _rls(res, sc)
+    if len(runs) > 1:
+        return {k: _seed_sample([r[k]["rollouts_to_first_hit_mean"] for r in runs], sc) for k in RL_NAMES}
+    return {k: Sample.of(x["first_hits"], "sessions", pairs="RL sessions") for k, x in runs[0].items()}
+
+
+def fig_3_10_checks(cells: dict[str, Sample]) -> list[Verdict]:
+    return [v.less(cells["ae-tanh"], cells["dmp"], "RL in the AE space hits sooner than in the DMP space"),
+            v.less(cells["pca"], cells["dmp"], "RL in the PCA space hits sooner than in the DMP space"),
+            v.less(cells["ae-tanh"], cells["pca"], "RL in the AE space hits sooner than in the PCA space")]
+
+
+def fig_3_10_report(res: dict, sc: Scale, ctx: dict) -> Section:
+    runs = _rls(res, sc)
+    shown = _shown(runs, "rollouts_to_first_hit_mean", "std")
+    if len(runs) > 1:
+        shown = {k: {**x, "hit_share": statistics.fmean(r[k]["hit_share"] for r in runs)} for k, x in shown.items()}
+    lines = [f"3 targets x {sc.rl.runs} sessions per space, at most {sc.rl.max_rollouts} rollouts each; a session "
+             "without a hit counts as the maximum (censored), the same for every space. " + _seeds_text(sc), "",
+             *rl_table(shown), "", "![RL](steps/throwing-rl/rl.png)"]
+    return section(lines, fig_3_10_checks(fig_3_10_cells(res, sc, ctx)), "AE < PCA < DMP (fewest rollouts)")
+
+
+# ---------------------------------------------------------------- Fig. 3.14
+
+
+def fig_3_14_steps(sc: Scale, ctx: dict) -> list[Step]:
+    a = sc.augment
+    return [*_throwing(sc), *(Step(f"throwing-augment{seed_suffix(s)}", "throwing-augment", {
+        "data": "@throwing/data.npz", "latent": f"@throwing-latent{seed_suffix(s)}", **asdict(replace(a, seed=s))},
+        cost=a.repetitions * a.additions / 300) for s in sc.throwing_seeds)]
+
+
+def _augments(res: dict, sc: Scale) -> list[dict]:
+    return [res[f"throwing-augment{seed_suffix(s)}"]["summary"] for s in sc.throwing_seeds]
+
+
+def fig_3_14_cells(res: dict, sc: Scale, ctx: dict) -> dict[str, Sample]:
+    runs = _augments(res, sc)
+    if len(runs) > 1:
+        return {k: _seed_sample([r[k]["last_mean_m"] for r in runs], sc) for k in RL_NAMES}
+    return {k: Sample.of(x["last_by_repetition"], "repetitions", pairs="augmentation repetitions")
+            for k, x in runs[0].items()}
+
+
+def fig_3_14_checks(cells: dict[str, Sample]) -> list[Verdict]:
+    return [v.less(cells["ae-tanh"], cells["dmp"], "augmentation in the AE space ends lower than in the DMP space"),
+            v.less(cells["ae-tanh"], cells["pca"], "augmentation in the AE space ends lower than in the PCA space")]
+
+
+def fig_3_14_report(res: dict, sc: Scale, ctx: dict) -> Section:
+    runs = _augments(res, sc)
+    if len(runs) > 1:
+        shown = {k: {**runs[0][k], **{m: statistics.fmean(r[k][m] for r in runs)
+                                      for m in ("first_10_mean_m", "last_mean_m")}} for k in RL_NAMES}
+    else:
+        shown = runs[0]
+    lines = [f"{sc.augment.repetitions} repetitions per space, 4 initial throws, {sc.augment.additions} added "
+             "targets. " + _seeds_text(sc).replace("Mean ± sd", "Means"), "", *augment_table(shown), "",
+             "![augmentation](steps/throwing-augment/aug.png)"]
+    return section(lines, fig_3_14_checks(fig_3_14_cells(res, sc, ctx)), "the AE space converges lowest")

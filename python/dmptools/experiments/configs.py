@@ -1,0 +1,176 @@
+"""The experiments' settings: one frozen dataclass per experiment, and the scales that fill them.
+
+A default is written once, here: the CLI (``dmptools throw-rl``), the reproduction steps and the
+scales all read these classes. The chapter 3 defaults are the dissertation's (3.4, 3.5); chapter
+2 has no single default, each scale sets its counts (docs/reproduce.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+SIZES = (60, 80, 120, 200, 360, 680)  # the input sizes of Tables 2.4 / 2.5
+
+
+@dataclass(frozen=True)
+class Training:
+    """Chapter 2's training procedure (2.5.2) at a scale: epochs, parameter-loss pretraining of the
+    physical losses (at most half of a run), early stopping, and the networks of Tables 2.2 / 2.3."""
+
+    epochs: int
+    pretrain: int
+    patience: int = 60
+    nets: tuple[str, ...] = ("imednet", "cimednet")
+
+
+@dataclass(frozen=True)
+class Table21:
+    """Table 2.1: networks trained on s-MNIST tested on five noisy datasets of this many digits per class."""
+
+    noise_per_digit: int
+
+
+@dataclass(frozen=True)
+class Table22:
+    """Table 2.2: both losses on s-MNIST (and the dissertation's a-MNIST, where ``amnist_column``),
+    one training per seed and cell."""
+
+    amnist_column: bool = False
+    seeds: tuple[int, ...] = (0,)
+
+
+@dataclass(frozen=True)
+class Table23:
+    """Table 2.3: DMP and AL-DMP losses on s-MNIST(0,6,8,9) of ``per_digit`` digits per class."""
+
+    per_digit: int
+    seeds: tuple[int, ...] = (0,)
+
+
+@dataclass(frozen=True)
+class Backgrounds:
+    """Tables 2.4 / 2.5: digits on backgrounds; CIMEDNet trained at each of ``cimednet_sizes``, the
+    variable-input networks tested at each of ``eval_sizes``."""
+
+    per_digit: int
+    per_digit_0689: int
+    epochs: int
+    cimednet_sizes: tuple[int, ...]
+    eval_sizes: tuple[int, ...] = SIZES
+
+
+@dataclass(frozen=True)
+class Amnist2x2:
+    """Table 2.2's a-MNIST column as a 2 x 2 (split by source image or copy, human or common timing)."""
+
+    seeds: tuple[int, ...] = (0, 1, 2)
+
+
+@dataclass(frozen=True)
+class Transfer:
+    """The natural family's classifier transfer: generated digits per class and classifier seeds."""
+
+    per_digit: int
+    seeds: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class ThrowingData:
+    """``gen-data throwing``: the 3.4.1 grid at ``per_metre`` targets per metre."""
+
+    per_metre: int = 48
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Latent:
+    """Table 3.1 / Fig. 3.7: the autoencoders' training (Adam, early stopping on the validation split)."""
+
+    epochs: int = 500
+    patience: int = 50
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class GPR:
+    """Table 3.2: GPR on an ``n_train`` x ``n_train`` grid of targets, tested on the ``n_test`` x
+    ``n_test`` in between (3.5.3.1)."""
+
+    n_train: int = 10
+    n_test: int = 7
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class RL:
+    """Fig. 3.10: reward-weighted RL, ``runs`` sessions per target and space (3.5.2.1)."""
+
+    runs: int = 15
+    max_rollouts: int = 100
+    seed: int = 0  # offsets every session's seed: a replicate of the whole figure
+
+
+@dataclass(frozen=True)
+class Augment:
+    """Fig. 3.14: incremental dataset augmentation, ``repetitions`` per space (3.5.3.2)."""
+
+    repetitions: int = 20
+    additions: int = 50
+    seed: int = 0  # offsets every repetition's seed: a replicate of the whole figure
+
+
+@dataclass(frozen=True)
+class Scale:
+    """Every experiment's settings at one scale."""
+
+    name: str
+    per_digit: int                      # s-MNIST digits per class (Tables 2.1, 2.2, real handwriting)
+    training: Training
+    legible: bool                       # the legibility judge reads the evaluations of s-MNIST runs
+    table_2_1: Table21 | None = None
+    table_2_2: Table22 = Table22()
+    table_2_3: Table23 | None = None
+    backgrounds: Backgrounds | None = None
+    amnist_2x2: Amnist2x2 = Amnist2x2()
+    transfer: Transfer | None = None
+    throwing: ThrowingData = ThrowingData()
+    latent: Latent = Latent()
+    gpr: GPR = GPR()
+    rl: RL = RL()
+    augment: Augment = Augment()
+    throwing_seeds: tuple[int, ...] = (0,)  # the latent spaces' training seeds (chapter 3's replicates)
+
+    def with_seeds(self, k: int) -> Scale:
+        """The scale with ``k`` training seeds (0 .. k-1) per cell wherever an experiment has seeds."""
+        if not isinstance(k, int) or k < 1:
+            raise ValueError(f"seeds must be an integer >= 1, got {k!r}")
+        seeds = tuple(range(k))
+        return replace(self, table_2_2=replace(self.table_2_2, seeds=seeds),
+                       table_2_3=self.table_2_3 and replace(self.table_2_3, seeds=seeds),
+                       amnist_2x2=replace(self.amnist_2x2, seeds=seeds), throwing_seeds=seeds)
+
+
+_CH3 = dict(throwing_seeds=(0, 1, 2, 3, 4))
+SCALES: dict[str, Scale] = {
+    "test": Scale("test", per_digit=12, training=Training(epochs=2, pretrain=1, nets=("cimednet",)), legible=False,
+                  table_2_1=Table21(noise_per_digit=3), table_2_3=Table23(per_digit=10),
+                  backgrounds=Backgrounds(per_digit=6, per_digit_0689=10, epochs=2, cimednet_sizes=(60,),
+                                          eval_sizes=(60, 120)),
+                  transfer=Transfer(per_digit=20, seeds=(0,)), throwing=ThrowingData(per_metre=4),
+                  latent=Latent(epochs=5), gpr=GPR(n_train=4, n_test=3), rl=RL(runs=1, max_rollouts=3),
+                  augment=Augment(repetitions=1, additions=3), throwing_seeds=(0, 1)),
+    "demo": Scale("demo", per_digit=500, training=Training(epochs=100, pretrain=50, nets=("cimednet",)),
+                  legible=True),
+    "reduced": Scale("reduced", per_digit=1000, training=Training(epochs=100, pretrain=50), legible=True,
+                     table_2_1=Table21(noise_per_digit=300), table_2_2=Table22(amnist_column=True, seeds=(0, 1, 2)),
+                     table_2_3=Table23(per_digit=1000, seeds=(0, 1, 2)),
+                     backgrounds=Backgrounds(per_digit=500, per_digit_0689=1000, epochs=40, cimednet_sizes=(60, 80)),
+                     transfer=Transfer(per_digit=2000, seeds=(0, 1, 2, 3, 4)), **_CH3),
+    "full": Scale("full", per_digit=2000, training=Training(epochs=1000, pretrain=100), legible=True,
+                  table_2_1=Table21(noise_per_digit=300), table_2_2=Table22(amnist_column=True, seeds=(0, 1, 2)),
+                  table_2_3=Table23(per_digit=5000, seeds=(0, 1, 2)),
+                  backgrounds=Backgrounds(per_digit=2000, per_digit_0689=5000, epochs=1000,
+                                          cimednet_sizes=(60, 80, 120)),
+                  transfer=Transfer(per_digit=2000, seeds=(0, 1, 2, 3, 4)), **_CH3),
+}
+PUBLIC_SCALES = ("demo", "reduced", "full")  # "test" is for the test suite only
