@@ -6,7 +6,10 @@
 
 Runs ``classifier_transfer`` (the issue's protocol: 2,000 digits per class, 5 epochs) once per seed,
 one thread per process, and prints each seed's share of the real a-MNIST 3s and 5s read correctly,
-what they were read as, the s-MNIST digits per class, and the mean ± sd over the seeds.
+what they were read as, the s-MNIST digits per class, and the mean ± sd over the seeds; with
+``--target 0.95`` the one-sample t-test of the seeds' shares of real 3s and 5s against it,
+``--save FILE`` keeps the per-seed results (JSON) and ``--compare FILE`` tests against such a
+file, paired by seed (the same seeds in both).
 ``--override`` replaces entries of the natural family's tables (``DigitSettings.natural``, keys
 "traits", "pen", "forms"; see ``natural.tables``). One five-epoch classifier varies by 1-3 points
 between seeds: compare candidates on the same ten seeds and confirm on fresh ones. Only digits 3
@@ -45,6 +48,9 @@ def main() -> None:
     ap.add_argument("--override", type=json.loads, default={})
     ap.add_argument("--threads", type=int, default=1, help="torch threads per classifier (the order of "
                     "floating-point sums, so the trained classifier, depends on it)")
+    ap.add_argument("--target", type=float, help="one-sample t-test of the real 3s and 5s against this share")
+    ap.add_argument("--save", help="write the per-seed results to this JSON file")
+    ap.add_argument("--compare", help="a --save file of another candidate on the same seeds: paired t-test")
     a = ap.parse_args()
     with ProcessPoolExecutor(a.jobs) as pool:
         runs = list(pool.map(_one, [(a.amnist, a.style, s, a.override, a.threads) for s in a.seeds]))
@@ -56,6 +62,31 @@ def main() -> None:
         v = [100 * r[key] for r in runs]
         sd = f" ± {statistics.stdev(v):.1f}" if len(v) > 1 else ""
         print(f"{key}: {statistics.fmean(v):.1f}{sd} % over seeds {a.seeds[0]}-{a.seeds[-1]}")
+    _tests(runs, a)
+
+
+def _tests(runs: list[dict], a) -> None:
+    """The tests the docs quote: the seeds' mean against a target, and against another candidate."""
+    from pathlib import Path
+
+    from scipy import stats
+
+    from dmptools.evaluation.stats import format_p, paired_t_test
+
+    shares = [r["amnist_3_5"] for r in runs]
+    if a.target is not None and len(shares) > 1:
+        t = stats.ttest_1samp(shares, a.target)
+        print(f"against {100 * a.target:.0f} %: one-sample t({len(shares) - 1}) = {t.statistic:.2f}, "
+              f"{format_p(float(t.pvalue))}")
+    if a.save:
+        Path(a.save).write_text(json.dumps(runs, indent=1) + "\n")
+    if a.compare:
+        other = {r["seed"]: r["amnist_3_5"] for r in json.loads(Path(a.compare).read_text())}
+        if sorted(other) != sorted(r["seed"] for r in runs):
+            raise SystemExit(f"--compare {a.compare} holds seeds {sorted(other)}, not these")
+        t = paired_t_test(shares, [other[r["seed"]] for r in runs])
+        print(f"against {a.compare}: paired t({t['df']}) = {t['t']:.2f}, {format_p(t['p'])}, "
+              f"mean difference {100 * t['mean_difference']:+.1f} points")
 
 
 if __name__ == "__main__":

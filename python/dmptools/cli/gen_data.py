@@ -7,6 +7,10 @@ from pathlib import Path
 import numpy as np
 import typer
 
+from dmptools.digits.amnist import COPIES
+from dmptools.digits.generate import DigitSettings
+from dmptools.throwing.throws import GRID
+
 app = typer.Typer(help="Generate datasets: synthetic digits (s-MNIST and variants), the a-MNIST import, "
                   "and robot ball throws.",
                   no_args_is_help=True)
@@ -55,8 +59,8 @@ def digits(
     one_way: bool = typer.Option(False, "--one-way", help="natural: one writing direction per look (8s from the "
                                  "right, 9s counter-clockwise), for training networks that write."),
     digit_list: str = typer.Option("0,1,2,3,4,5,6,7,8,9", "--digits", help="Comma-separated digits, e.g. 0,6,8,9."),
-    n_per_digit: int = typer.Option(2000, "--n-per-digit", min=1, help="Samples per digit."),
-    image_size: int = typer.Option(40, "--image-size", min=16, help="Digit image size in px."),
+    n_per_digit: int = typer.Option(DigitSettings.n_per_digit, "--n-per-digit", min=1, help="Samples per digit."),
+    image_size: int = typer.Option(DigitSettings.image_size, "--image-size", min=16, help="Digit image size in px."),
     background: int = typer.Option(0, "--background", min=0,
                                    help="Paste onto SxS textured backgrounds (e.g. 80; 0 = none, 2.5.1.3)."),
     only_split: str = typer.Option(None, "--only-split", help="Keep only the train, val or test samples "
@@ -90,7 +94,8 @@ def amnist(
     out: Path = typer.Option(..., "--out", help="Dataset file to write (.npz)."),
     source: Path = typer.Option(Path("../shared/data/amnist"), "--source", help="The a-MNIST folder (read only)."),
     image_size: int = typer.Option(40, "--image-size", min=16, help="Image size in px."),
-    copies: int = typer.Option(10, "--copies", min=1, help="Samples per training image (original + affine copies)."),
+    copies: int = typer.Option(COPIES, "--copies", min=1, help="Samples per training image (original + affine "
+                               "copies)."),
     seed: int = typer.Option(0, "--seed", min=0, help="Random seed of the augmentation and splits."),
     train_digits_only: bool = typer.Option(False, "--train-digits-only", help=(
         "Only digits 3 and 5, every split augmented: the dissertation's a-MNIST of Table 2.2.")),
@@ -124,7 +129,8 @@ def amnist(
 @app.command("throwing")
 def throwing(
     out: Path = typer.Option(..., "--out", help="Dataset file to write (.npz); written atomically."),
-    per_metre: int = typer.Option(48, "--per-metre", min=1, help="Targets per metre in distance and height (3.4.1)."),
+    per_metre: int = typer.Option(GRID["per_metre"], "--per-metre", min=1,
+                                  help="Targets per metre in distance and height (3.4.1)."),
     seed: int = typer.Option(0, "--seed", min=0, help="Seed of the train / validation / test split."),
     preview: Path = typer.Option(None, "--preview", help="Also write a PNG like Fig. 3.4 / 3.5."),
 ) -> None:

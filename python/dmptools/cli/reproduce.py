@@ -12,8 +12,9 @@ import typer
 def reproduce(
     out: Path = typer.Option(..., "--out", help="Folder for report.md, its figures and every step's files; "
                                                 "re-running with it reuses the finished steps."),
-    scale: str = typer.Option("demo", "--scale", help="demo (minutes on 2 CPU cores), reduced (about 3 hours) "
-                                                      "or full (the dissertation's counts: a GPU or a cluster)."),
+    scale: str = typer.Option("demo", "--scale", help="demo (minutes on 2 CPU cores), reduced (4 hours or more "
+                                                      "with its seeds) or full (the dissertation's counts: a GPU or "
+                                                      "a cluster)."),
     only: list[str] = typer.Option([], "--only", help="Run only this experiment (repeatable): table-2.1 ... "
                                                       "table-2.5, table-2.2-amnist, amnist-transfer, natural-transfer, "
                                                       "table-3.1, table-3.2, fig-3.10, fig-3.14 (docs/reproduce.md)."),

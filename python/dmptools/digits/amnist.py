@@ -36,6 +36,7 @@ from dmptools.primitives import ALDMP, DMP
 TRAIN_DIGITS = (3, 5)
 SOURCE_SIZE = 28
 SPLIT_BY = ("source", "copy")
+COPIES = 10  # samples per training image, original and affine copies: 2.5.1.1's 1,170 images per digit to 11,700
 TIMINGS = ("human", "common")
 COMMON_SAMPLES = 101  # 1 s at dt = 0.01: about the people's median for the 3s and 5s (104 and 101 samples)
 
@@ -126,7 +127,7 @@ def common_timing(trajectory: np.ndarray, dt: float, n_samples: int = COMMON_SAM
     return R.sample_trajectory(uniform_path(trajectory, 200), n_samples, dt)
 
 
-def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, copies: int = 10,
+def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, copies: int = COPIES,
                   split_fractions: tuple[float, ...] = (0.7, 0.15, 0.15), seed: int = 0,
                   progress: Progress | None = None, train_digits_only: bool = False,
                   split_by: str = "source", timing: str = "human"):

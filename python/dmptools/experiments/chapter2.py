@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import statistics
 
+from dmptools.digits.amnist import COPIES
 from dmptools.evaluation.stats import format_p, paired_t_test, two_way_anova
 from dmptools.experiments import published as pub
 from dmptools.experiments import verdicts as v
@@ -23,7 +24,6 @@ from dmptools.training.config import TrainConfig
 
 NET_TITLES = {"imednet": "IMEDNet", "cimednet": "CIMEDNet"}
 DATASETS_2_2 = {"smnist": "s-MNIST", "amnist35": "a-MNIST (3, 5)"}
-AMNIST35_COPIES = 10  # the dissertation's a-MNIST: each image of a 3 or 5 and 9 affine copies (2.5.1.1)
 COST = {"imednet": 1.4, "cimednet-fc": 0.75, "cimednet": 1.0, "cimednet-plus": 0.75, "vimednet": 1.25}
 
 
@@ -119,7 +119,7 @@ def table_2_2_steps(sc: Scale, ctx: dict) -> list[Step]:
 
 def table_2_2_cells(res: dict, sc: Scale, ctx: dict) -> dict[tuple, Sample]:
     return {(data, net, loss): run_sample(res, ctx, _evals_2_2(sc, net, loss, data), f"{data} test",
-                                          copies=AMNIST35_COPIES if data == "amnist35" else 1)
+                                          copies=COPIES if data == "amnist35" else 1)
             for data in _datasets_2_2(sc, ctx) for net in sc.training.nets for loss in ("parameter", "trajectory")}
 
 
@@ -177,7 +177,7 @@ TIMINGS_2_2 = {"human": "the people's timing", "common": "one common timing"}
 def amnist35_step(ctx: dict, split_by: str, timing: str) -> Step:
     """The dissertation's a-MNIST (digits 3 and 5, every split augmented to 10 copies); the cell by
     source image with the people's timing is Table 2.2's own dataset."""
-    cfg = {"source": str(ctx["amnist"]), "image_size": 40, "copies": AMNIST35_COPIES,
+    cfg = {"source": str(ctx["amnist"]), "image_size": 40, "copies": COPIES,
            "split_fractions": [0.7, 0.15, 0.15], "train_digits_only": True}
     if (split_by, timing) == ("source", "human"):
         return Step("amnist35", "amnist", cfg, cost=1.0)
@@ -270,6 +270,11 @@ NETS_2_1 = {  # key: (title, model, options)
 NOISE_2_1 = {"s-mnist": "s-MNIST", "awgn-19.0": "AWGN 19.0-SNR", "awgn-9.5": "AWGN 9.5-SNR", "mb": "MB",
              "rc-awgn": "RC-AWGN"}
 CLAIMED_2_1 = ("s-mnist", "awgn-19.0", "awgn-9.5", "rc-awgn")  # CIMEDNet (End-to-End) in bold
+DEVIATIONS_2_1 = (
+    "Deviations that can move this table: the frozen convolutions come from a digit classifier trained on "
+    "s-MNIST, the dissertation's on MNIST (not downloadable here); RC-AWGN halves the contrast about mid-grey "
+    "([0, 1] -> [0.25, 0.75]: the paper turns grey) and adds AWGN at SNR 9.5 as 2.5.1.2 says, where the authors' "
+    "generator keeps the paper black at SNR 12 (issue 20).")
 
 
 def _run_2_1(key: str) -> str:
@@ -316,7 +321,7 @@ def table_2_1_report(res: dict, sc: Scale, ctx: dict) -> Section:
              f"{sc.table_2_1.noise_per_digit * 10} digits of each dataset (the same digits for every network: "
              "the tests are paired); DTW error, px.", "", "dmptools:", "", *ours, "", "Dissertation:", "", *published,
              "", "Lowest mean per dataset here: " + ", ".join(f"{NOISE_2_1[n]}: {NETS_2_1[k][0]}"
-                                                            for n, k in best.items()) + "."]
+                                                            for n, k in best.items()) + ".", "", DEVIATIONS_2_1]
     return section(lines, table_2_1_checks(cells),
                    "CIMEDNet (End-to-End) is the best on s-MNIST, AWGN 19.0, AWGN 9.5 and RC-AWGN")
 

@@ -113,6 +113,12 @@ def table_3_1_report(res: dict, sc: Scale, ctx: dict) -> Section:
 # ---------------------------------------------------------------- Table 3.2
 
 
+DEVIATION_3_2 = ("Deviation that can move this table: one GP for all of a space's parameters (outputs "
+                 "standardised), its kernel a constant times an RBF with one length scale per query dimension (a "
+                 "product over the two dimensions) plus white noise; the dissertation's (3.13) sums one RBF per query "
+                 "dimension (an additive kernel).")
+
+
 def table_3_2_steps(sc: Scale, ctx: dict) -> list[Step]:
     return [*_throwing(sc), *(Step(f"throwing-gpr{seed_suffix(s)}", "throwing-gpr", {
         "latent": f"@throwing-latent{seed_suffix(s)}", **asdict(replace(sc.gpr, seed=s))}, cost=0.4)
@@ -147,9 +153,9 @@ def table_3_2_report(res: dict, sc: Scale, ctx: dict) -> Section:
     published = published_3_2()
     lines = [f"GPR trained on {n.n_train} x {n.n_train} targets, tested on the {n.n_test} x {n.n_test} in between, "
              "every prediction thrown in MuJoCo. " + _seeds_text(sc), "", *gpr_table(shown), "",
-             f"AE against PCA, not checked: here {ae_pca.statistic} ({ae_pca.outcome}); the dissertation's own numbers "
+             f"AE against PCA, not checked: here {ae_pca.statistic}; the dissertation's own numbers "
              f"do not establish it ({v.compare(published['ae-tanh'], published['pca'])[0]} on its 49 throws).", "",
-             "![GPR errors](steps/throwing-gpr/gpr.png)"]
+             DEVIATION_3_2, "", "![GPR errors](steps/throwing-gpr/gpr.png)"]
     return section(lines, table_3_2_checks(cells), "AE < DMP and PCA < DMP")
 
 

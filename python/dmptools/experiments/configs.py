@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from dmptools.throwing.throws import GRID
+
 SIZES = (60, 80, 120, 200, 360, 680)  # the input sizes of Tables 2.4 / 2.5
 
 
@@ -78,7 +80,7 @@ class Transfer:
 class ThrowingData:
     """``gen-data throwing``: the 3.4.1 grid at ``per_metre`` targets per metre."""
 
-    per_metre: int = 48
+    per_metre: int = GRID["per_metre"]  # 3.4.1's grid
     seed: int = 0
 
 
