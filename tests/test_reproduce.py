@@ -276,3 +276,45 @@ def test_the_table_2_2_amnist_report_names_the_factor_that_reverses_the_ordering
     assert "Factors that change the difference (p < 0.05): the timing." in s.markdown
     (table,) = tables(s.markdown)
     assert len(table) == 2 + 4 and all(r[5].startswith("t(2) = ") for r in table[2:])
+
+
+def test_symbolic_links_in_out_never_reach_outside(tmp_path):
+    """A lock file or a steps folder that is a symbolic link to something elsewhere is refused, and a
+    step folder that is one is replaced by a folder of its own: nothing outside OUT changes."""
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "precious.txt").write_text("keep me")
+    step = Step("good", "digits", {"variant": "s-mnist", "settings": {"n_per_digit": 2, "digits": [0]}})
+
+    out = tmp_path / "lock"
+    out.mkdir()
+    (out / ".lock").symlink_to(outside / "precious.txt")
+    with pytest.raises(ReproduceError, match="is a symbolic link"):
+        reproduce(out, "test", only=["table-3.1"], amnist=None)
+    out = tmp_path / "steps"
+    (out).mkdir()
+    (out / "steps").symlink_to(outside, target_is_directory=True)
+    with pytest.raises(ReproduceError, match="must be a folder of its own"):
+        run_plan([step], out, jobs=1)
+    out = tmp_path / "step"
+    (out / "steps").mkdir(parents=True)
+    (out / "steps" / "good").symlink_to(outside, target_is_directory=True)
+    assert run_plan([step], out, jobs=1)["good"] == {"samples": 2}
+    assert not (out / "steps" / "good").is_symlink() and (out / "steps" / "good" / "data.npz").is_file()
+    assert sorted(p.name for p in outside.iterdir()) == ["precious.txt"]
+    assert (outside / "precious.txt").read_text() == "keep me"
+
+
+def test_a_damaged_marker_is_redone_and_a_fork_storm_refused(tmp_path):
+    step = Step("good", "digits", {"variant": "s-mnist", "settings": {"n_per_digit": 2, "digits": [0]}})
+    run_plan([step], tmp_path, jobs=1)
+    marker = tmp_path / "steps" / "good" / "step.json"
+    doc = json.loads(marker.read_text())
+    marker.write_text(json.dumps({**doc, "result": ["not", "a", "result"]}))
+    events = []
+    assert run_plan([step], tmp_path, jobs=1, events=lambda kind, s, **i: events.append(kind))["good"] == {
+        "samples": 2}
+    assert "start" in events  # redone, not reported from the damaged marker
+    r = CliRunner().invoke(app, ["reproduce", "--scale", "test", "--jobs", "1000", "--out", str(tmp_path / "o")])
+    assert r.exit_code == 1 and "jobs must be a whole number from 1 to" in r.output
+    assert not (tmp_path / "o").exists()

@@ -55,11 +55,12 @@ def test_latent_experiment_table_3_1(throws, tmp_path):
 def test_gpr_generalises_to_targets_in_between():
     from dmptools.throwing.gpr import grids, gpr_experiment
 
-    train, test = grids()
+    train, test = grids(10, 7)  # the dissertation's grids (3.4.3)
     assert train.shape == (100, 2) and test.shape == (49, 2)
     # every test target lies strictly inside the training box, between training targets
     assert test[:, 0].min() > train[:, 0].min() and test[:, 0].max() < train[:, 0].max()
-    res = gpr_experiment({})["dmp"]  # the DMP space alone: the latent spaces are tested through the CLI
+    # the DMP space alone: the latent spaces are tested through the CLI
+    res = gpr_experiment({}, n_train=10, n_test=7)["dmp"]
     assert res["errors"].shape == (49,) and np.median(res["errors"]) < 0.1  # metres
     assert res["train_fit"] < 0.5
 

@@ -144,3 +144,39 @@ def test_within_and_grows_are_bounds_on_the_means():
     assert v.grows([s(0.5), s(0.4), s(4.9)], 2.0, "grows").outcome == v.NOT_REPRODUCED  # not rising throughout
     assert v.grows([s(0.5), s(0.8)], 2.0, "grows").outcome == v.TENDENCY  # rising, by less than claimed
     assert v.grows([s(0.5)], 2.0, "grows").outcome == v.NOTHING
+
+
+def test_censored_counts_are_tested_by_ranks_and_mismatched_pairs_are_an_error():
+    """Rollouts to the first hit stop at the maximum: Wilcoxon's signed-rank test drops the sessions
+    where neither space hit, and Fig. 3.10's checks use it per session."""
+    hits_a = [12, 30, 100, 100, 25, 40, 100, 18, 22, 35]
+    hits_b = [60, 70, 100, 100, 90, 100, 100, 55, 80, 100]
+    a, b = Sample.of(hits_a, "sessions", "s"), Sample.of(hits_b, "sessions", "s")
+    ranked = v.less(a, b, "a < b", rank=True)
+    ref = stats.wilcoxon(hits_a, hits_b)
+    assert ranked.held and "Wilcoxon" in ranked.statistic and ranked.p == pytest.approx(ref.pvalue)
+    checks = chapter3.fig_3_10_checks({"ae-tanh": a, "pca": a, "dmp": b})
+    assert all("Wilcoxon" in c.statistic for c in checks[:2])
+    with pytest.raises(ValueError, match="hold 10 and 9 values"):
+        v.less(a, Sample.of(hits_b[:9], "sessions", "s"), "mismatch")
+
+
+def test_best_shows_the_strongest_reversal():
+    a = Sample.summary(1.0, 0.1, 3000)
+    worse, better, much_better = Sample.summary(2.0, 0.1, 3000), Sample.summary(0.9, 0.1, 3000), \
+        Sample.summary(0.5, 0.1, 3000)
+    x = v.best(a, [worse, better, much_better], "a is the best")
+    assert x.outcome == v.NOT_REPRODUCED and "1 vs 0.5" in x.statistic
+
+
+def test_the_chapter_3_settings_refuse_counts_no_experiment_needs():
+    from dmptools.experiments.configs import GPR, RL, Augment, Latent
+
+    for make, match in ((lambda: RL(runs=10**9), "RL.runs must be a whole number from 1 to 10,000"),
+                        (lambda: RL(max_rollouts=0), "RL.max_rollouts"),
+                        (lambda: Augment(additions=10**6), "Augment.additions"),
+                        (lambda: Latent(epochs=True), "Latent.epochs"),
+                        (lambda: GPR(n_train=5, n_test=5), "below n_train")):
+        with pytest.raises(ValueError, match=match):
+            make()
+    assert Augment(additions=3).additions == 3

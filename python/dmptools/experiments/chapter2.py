@@ -95,22 +95,27 @@ def _evals_2_2(sc: Scale, net: str, loss: str, data: str) -> list[str]:
     return [f"eval-{net}-{loss}{_suffix(data)}{seed_suffix(s)}" for s in sc.table_2_2.seeds]
 
 
+def table_2_2_run(sc: Scale, net: str, loss: str, data: str = "smnist", seed: int = 0) -> Step:
+    """One training of Table 2.2 (others read the s-MNIST trajectory-loss run of seed 0)."""
+    n = 7 * sc.per_digit if data == "smnist" else 7300
+    return train_step(f"train-{net}-{loss}{_suffix(data)}{seed_suffix(seed)}", data, sc, net, loss, samples=n,
+                      **_seed_option(seed))
+
+
 def table_2_2_steps(sc: Scale, ctx: dict) -> list[Step]:
     steps = [smnist_step(sc), *([judge_step()] if sc.legible else [])]
     for data in _datasets_2_2(sc, ctx):
         if data == "amnist35":
             steps.append(amnist35_step(ctx, "source", "human"))
-        n = 7 * sc.per_digit if data == "smnist" else 7300
         for net in sc.training.nets:
             runs = []
             for loss in ("parameter", "trajectory"):
                 for seed in sc.table_2_2.seeds:
-                    run = f"train-{net}-{loss}{_suffix(data)}{seed_suffix(seed)}"
+                    run = table_2_2_run(sc, net, loss, data, seed)
                     if seed == 0:
-                        runs.append(f"@{run}/run")
-                    steps += [train_step(run, data, sc, net, loss, samples=n, **_seed_option(seed)),
-                              evaluate_step(run.replace("train-", "eval-", 1), run, f"@{data}/data.npz", sc,
-                                            legible=sc.legible and data == "smnist")]
+                        runs.append(f"@{run.name}/run")
+                    steps += [run, evaluate_step(run.name.replace("train-", "eval-", 1), run.name,
+                                                 f"@{data}/data.npz", sc, legible=sc.legible and data == "smnist")]
             steps.append(Step(f"compare-{net}{_suffix(data)}", "compare", {
                 "runs": runs, "data": f"@{data}/data.npz",
                 "names": ["parameter loss (2.35)", "trajectory loss (2.36)"], "test": "paired"}, cost=0.5))
@@ -244,7 +249,7 @@ def _verdict_2x2(cells: dict, anova: dict) -> str:
     """Which cells the trajectory loss wins or loses with p < 0.05, and which factor moves the difference."""
     def side(c):
         mean, t = cells[c]
-        if t["p"] >= 0.05:
+        if not t["p"] < 0.05:  # nan (no difference at all) included
             return "no significant difference (a tendency at most)"
         return "the trajectory loss wins" if mean < 0 else "the parameter loss wins"
 
@@ -252,6 +257,8 @@ def _verdict_2x2(cells: dict, anova: dict) -> str:
     moved = [name for key, name in (("a", "the split"), ("b", "the timing")) if anova[key]["p"] < 0.05]
     out.append(("Factors that change the difference (p < 0.05): " + " and ".join(moved) + ".") if moved else
                "Neither factor changes the difference at p < 0.05.")
+    if anova["interaction"]["p"] < 0.05:
+        out.append("Their interaction does too (p < 0.05): the effect of one factor depends on the other.")
     return " ".join(out)
 
 

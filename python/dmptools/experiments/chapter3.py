@@ -180,9 +180,12 @@ def fig_3_10_cells(res: dict, sc: Scale, ctx: dict) -> dict[str, Sample]:
 
 
 def fig_3_10_checks(cells: dict[str, Sample]) -> list[Verdict]:
-    return [v.less(cells["ae-tanh"], cells["dmp"], "RL in the AE space hits sooner than in the DMP space"),
-            v.less(cells["pca"], cells["dmp"], "RL in the PCA space hits sooner than in the DMP space"),
-            v.less(cells["ae-tanh"], cells["pca"], "RL in the AE space hits sooner than in the PCA space")]
+    """Rollouts to the first hit are censored at the maximum: per session they are tested by ranks
+    (Wilcoxon's signed-rank test drops the sessions where neither space hit); seed means by t."""
+    rank = next(iter(cells.values())).unit == "sessions"
+    return [v.less(cells["ae-tanh"], cells["dmp"], "RL in the AE space hits sooner than in the DMP space", rank),
+            v.less(cells["pca"], cells["dmp"], "RL in the PCA space hits sooner than in the DMP space", rank),
+            v.less(cells["ae-tanh"], cells["pca"], "RL in the AE space hits sooner than in the PCA space", rank)]
 
 
 def fig_3_10_report(res: dict, sc: Scale, ctx: dict) -> Section:

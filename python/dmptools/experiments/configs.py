@@ -14,6 +14,15 @@ from dmptools.throwing.throws import GRID
 SIZES = (60, 80, 120, 200, 360, 680)  # the input sizes of Tables 2.4 / 2.5
 
 
+def _counts(owner: object, **limits: int) -> None:
+    """Each named field a whole number from 1 to its limit: a count far beyond any experiment's
+    (a billion RL sessions) is refused before work starts, not run."""
+    for name, limit in limits.items():
+        value = getattr(owner, name)
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= limit:
+            raise ValueError(f"{type(owner).__name__}.{name} must be a whole number from 1 to {limit:,}, got {value!r}")
+
+
 @dataclass(frozen=True)
 class Training:
     """Chapter 2's training procedure (2.5.2) at a scale: epochs, parameter-loss pretraining of the
@@ -92,6 +101,9 @@ class Latent:
     patience: int = 50
     seed: int = 0
 
+    def __post_init__(self):
+        _counts(self, epochs=1_000_000, patience=1_000_000)
+
 
 @dataclass(frozen=True)
 class GPR:
@@ -102,6 +114,12 @@ class GPR:
     n_test: int = 7
     seed: int = 0
 
+    def __post_init__(self):
+        _counts(self, n_train=100, n_test=100)
+        if self.n_test > self.n_train - 1:
+            raise ValueError(f"GPR.n_test must be below n_train (test targets lie between training targets), got "
+                             f"{self.n_test} and {self.n_train}")
+
 
 @dataclass(frozen=True)
 class RL:
@@ -111,6 +129,9 @@ class RL:
     max_rollouts: int = 100
     seed: int = 0  # offsets every session's seed: a replicate of the whole figure
 
+    def __post_init__(self):
+        _counts(self, runs=10_000, max_rollouts=100_000)
+
 
 @dataclass(frozen=True)
 class Augment:
@@ -119,6 +140,9 @@ class Augment:
     repetitions: int = 20
     additions: int = 50
     seed: int = 0  # offsets every repetition's seed: a replicate of the whole figure
+
+    def __post_init__(self):
+        _counts(self, repetitions=10_000, additions=10_000)
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,8 @@ from __future__ import annotations
 import statistics
 
 from dmptools.evaluation.realwriting import HEADER, benchmark_cells
-from dmptools.experiments.chapter2 import NET_TITLES, digits_step, evaluate_step, table_2_2_steps, train_step
+from dmptools.experiments.chapter2 import (NET_TITLES, digits_step, evaluate_step, judge_step, smnist_step,
+                                           table_2_2_run, train_step)
 from dmptools.experiments.configs import Scale
 from dmptools.experiments.runner import Step
 from dmptools.experiments.sections import Section, pm
@@ -28,8 +29,10 @@ def _natural_run(sc: Scale) -> list[Step]:
 
 
 def amnist_steps(sc: Scale, ctx: dict) -> list[Step]:
+    """The two networks on the benchmark: the s-MNIST one is Table 2.2's run (seed 0), shared."""
     net = sc.training.nets[-1]
-    return [*table_2_2_steps(sc, ctx), *_natural_run(sc),
+    return [smnist_step(sc), *([judge_step()] if sc.legible else []), table_2_2_run(sc, net, "trajectory"),
+            *_natural_run(sc),
             Step("amnist", "amnist", {"source": str(ctx["amnist"]), **AMNIST_TEST}, cost=1.0),
             evaluate_step("eval-amnist-natural", f"train-{net}-trajectory-natural", "@amnist/data.npz", sc),
             evaluate_step("eval-amnist", f"train-{net}-trajectory", "@amnist/data.npz", sc)]

@@ -17,6 +17,7 @@ from dmptools.experiments.configs import SCALES, Scale
 from dmptools.experiments.runner import ReproduceError, Step, run_plan, step_seconds
 from dmptools.experiments.sections import Experiment, Section
 from dmptools.fileio import atomic_file, writable_dir
+from dmptools.parallel import check_parallel
 
 __all__ = ["EXPERIMENTS", "SCALES", "ReproduceError", "default_amnist", "plan", "reproduce", "settings"]
 
@@ -94,8 +95,16 @@ def plan(scale: str = "demo", only: Sequence[str] = (), amnist: str | os.PathLik
 
 @contextmanager
 def _locked(out: Path) -> Iterator[None]:
-    """One reproduction per folder at a time."""
-    with open(out / ".lock", "w") as f:
+    """One reproduction per folder at a time. The lock file is never followed through a symbolic
+    link (a link to a file elsewhere would be truncated) and never truncated."""
+    try:
+        fd = os.open(out / ".lock", os.O_WRONLY | os.O_CREAT | os.O_NOFOLLOW, 0o666)
+    except OSError as e:
+        if (out / ".lock").is_symlink():
+            raise ReproduceError(f"{out / '.lock'} is a symbolic link: remove it (dmptools reproduce keeps its lock "
+                                 "file there)") from None
+        raise ReproduceError(f"cannot open the lock file {out / '.lock'}: {e.strerror or e}") from None
+    with os.fdopen(fd, "w") as f:
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -109,8 +118,8 @@ def reproduce(out: str | os.PathLike, scale: str = "demo", only: Sequence[str] =
     """Runs the experiments and writes ``out/report.md`` (and report.json); returns its path.
     ``amnist="auto"`` takes ``../shared/data/amnist`` when present, None leaves a-MNIST out;
     ``seeds``: training seeds per cell (default: the scale's)."""
-    if jobs < 1 or threads < 1:
-        raise ReproduceError(f"jobs and threads must be >= 1, got {jobs} and {threads}")
+    check_parallel("jobs", jobs, ReproduceError)
+    check_parallel("threads", threads, ReproduceError)
     if amnist == "auto":
         amnist = default_amnist()
     chosen, skipped, steps = plan(scale, only, amnist, seeds)
@@ -127,9 +136,9 @@ def reproduce(out: str | os.PathLike, scale: str = "demo", only: Sequence[str] =
         text = report_md(scale, sections, skipped, seeds)
         with atomic_file(out / "report.md") as f:
             f.write(text.encode())
-        summary = {"scale": scale, "seeds": seeds, "commit": _commit(),
+        summary = {"scale": scale, "seeds": seeds, "commit": _commit(), "seeds_per_cell": _seeds_per_cell(sc),
                    "experiments": {n: {"held": s.held, "claim": s.claim,
-                                       "checks": [asdict(c) for c in s.checks]} for n, s in sections.items()},
+                                       "checks": [_plain(asdict(c)) for c in s.checks]} for n, s in sections.items()},
                    "skipped": skipped, "step_seconds": seconds, "compute_hours": round(sum(seconds.values()) / 3600, 2),
                    "wall_seconds_this_call": round(time.time() - t0, 1)}
         with atomic_file(out / "report.json") as f:
@@ -142,8 +151,19 @@ def _verdict(s: Section) -> str:
         return "nothing to check"
     if not s.checks:
         return "held" if s.held else "**did not hold**"
-    n = sum(c.held for c in s.checks)
-    return "held" if s.held else f"**{n} of {len(s.checks)} checks held**"
+    judged = [c for c in s.checks if c.outcome != "nothing to compare"]
+    return "held" if s.held else f"**{sum(c.held for c in judged)} of {len(judged)} checks held**"
+
+
+def _seeds_per_cell(sc: Scale) -> dict[str, list[int]]:
+    """The training seeds each seeded experiment ran at this scale."""
+    return {"table-2.2": list(sc.table_2_2.seeds), "table-2.3": list(sc.table_2_3.seeds) if sc.table_2_3 else [],
+            "table-2.2-amnist": list(sc.amnist_2x2.seeds), "chapter 3": list(sc.throwing_seeds)}
+
+
+def _plain(check: dict) -> dict:
+    """A check for JSON: a p-value that does not exist is null, not NaN."""
+    return {k: (None if isinstance(v, float) and v != v else v) for k, v in check.items()}
 
 
 def _commit() -> str | None:

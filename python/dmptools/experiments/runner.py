@@ -93,12 +93,17 @@ def keys(steps: list[Step]) -> dict[str, str]:
 
 
 def finished(folder: Path, key: str) -> dict | None:
-    """The stored result of a step finished with this key, else None."""
+    """The stored result of a step finished with this key, else None (a folder that is a symbolic
+    link is never taken: it is replaced)."""
+    if folder.is_symlink():
+        return None
     try:
         marker = json.loads((folder / MARKER).read_text())
     except (OSError, ValueError):
         return None
-    return marker.get("result") if isinstance(marker, dict) and marker.get("key") == key else None
+    if not isinstance(marker, dict) or marker.get("key") != key or not isinstance(marker.get("result"), dict):
+        return None  # another configuration, or a damaged marker: the step is redone
+    return marker["result"]
 
 
 def _worker_init(threads: int) -> None:
@@ -156,6 +161,9 @@ def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads:
         raise ReproduceError(f"unknown step kind(s): {', '.join(bad)}")
     key = keys(steps)
     base = Path(root) / "steps"
+    if base.is_symlink():  # every step folder below is removed and redone: never outside the output folder
+        raise ReproduceError(f"{base} is a symbolic link: dmptools reproduce deletes and writes inside it, so it "
+                             "must be a folder of its own")
     base.mkdir(parents=True, exist_ok=True)
     emit = events or (lambda *a, **k: None)
     results: dict[str, dict] = {}
@@ -187,6 +195,8 @@ def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads:
                     todo.insert(0, s)
                     break
                 folder = base / s.name
+                if folder.is_symlink() or folder.is_file():
+                    folder.unlink()  # the link itself, never what it points to
                 shutil.rmtree(folder, ignore_errors=True)
                 folder.mkdir(parents=True)
                 config = _walk(s.config, lambda ref: str(base / ref[1:]))

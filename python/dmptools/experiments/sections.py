@@ -68,9 +68,9 @@ def run_sample(res: dict, ctx: dict, evals: Sequence[str], items: str, size: int
         return Sample.of([overall(e)["mean"] for e in evals], "seeds", pairs=f"seeds {seeds}")
     unit = "source images" if copies > 1 else "test digits"
     values = _item_errors(ctx.get("steps"), evals[0], size, copies)
-    if values is None:
+    if values is None:  # the summary alone; over copies of one image it would count each image 10 times
         o = overall(evals[0])
-        return Sample.summary(o["mean"], o["std"], o["n"], unit)
+        return Sample.summary(o["mean"], o["std"], o["n"] if copies == 1 else 1, unit)
     return Sample.of(values, unit, pairs=items + (f"@{size}" if size is not None else ""))
 
 
@@ -83,12 +83,12 @@ def _item_errors(root: Path | None, step: str, size: int | None, copies: int) ->
     try:
         with open(path, newline="") as f:
             rows = [r for r in csv.DictReader(f) if size is None or int(r["size"]) == size]
-    except (OSError, KeyError, ValueError):
+        index = np.array([int(r["index"]) for r in rows])
+        errors = np.array([float(r["dtw_error_px"]) for r in rows])
+    except (OSError, KeyError, ValueError, TypeError):
         return None
     if not rows:
         return None
-    index = np.array([int(r["index"]) for r in rows])
-    errors = np.array([float(r["dtw_error_px"]) for r in rows])
     order = np.argsort(index, kind="stable")
     index, errors = index[order], errors[order]
     if copies > 1:

@@ -23,6 +23,7 @@ import torch
 from dmptools.experiments.configs import GPR, RL, Augment, Latent
 from dmptools.experiments.published import TABLE_3_1, TABLE_3_2
 from dmptools.fileio import atomic_file, save_figure, writable_dir
+from dmptools.parallel import check_parallel
 from dmptools.throwing.dataset import load_dataset
 from dmptools.throwing.latent import fit_autoencoder, fit_pca, reproduction_errors
 
@@ -233,6 +234,7 @@ def rl_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, o
     The summary has, per space, every session's rollouts to the first hit (the maximum where it
     never hit), in the same order of (target, session) for every space: sessions of one (target,
     session) share their random seed."""
+    check_parallel("jobs", jobs)
     out = writable_dir(out)
     runs, max_rollouts = config.runs, config.max_rollouts
     work = [(s, ti, r, max_rollouts, config.seed) for s in RL_SIGMA for ti in range(len(RL_TARGETS))
@@ -318,6 +320,7 @@ def augmentation_experiment(data_path: str | os.PathLike, latent_dir: str | os.P
                             progress: Callable[[int, int], None] | None = None) -> dict:
     """Algorithm 3.1 / Fig. 3.14 in the three spaces; aug.csv, aug.json, aug.md, aug.png in ``out``.
     Repetition r draws the same targets in every space (paired)."""
+    check_parallel("jobs", jobs)
     out = writable_dir(out)
     repetitions, additions = config.repetitions, config.additions
     work = [(s, r, additions, config.seed) for s in RL_SIGMA for r in range(repetitions)]
@@ -330,10 +333,10 @@ def augmentation_experiment(data_path: str | os.PathLike, latent_dir: str | os.P
             w.writerow([space, rep, i + 1, f"{m:.6g}"])
     _write(out / "aug.csv", buf.getvalue().encode())
     curves = {s: np.array([m for sp, _, m in results if sp == s]) for s in RL_SIGMA}
-    tail = max(1, additions // 5)
-    summary = {s: {"first_10_mean_m": float(c[:, :10].mean()), "last_mean_m": float(c[:, -tail:].mean()),
-                   "last_n": tail, "repetitions": len(c), "last_by_repetition": c[:, -tail:].mean(1).tolist()}
-               for s, c in curves.items()}
+    tail, first = max(1, additions // 5), min(10, additions)
+    summary = {s: {"first_10_mean_m": float(c[:, :first].mean()), "first_n": first,
+                   "last_mean_m": float(c[:, -tail:].mean()), "last_n": tail, "repetitions": len(c),
+                   "last_by_repetition": c[:, -tail:].mean(1).tolist()} for s, c in curves.items()}
     _write(out / "aug.json", (json.dumps({"repetitions": repetitions, "additions": additions, "seed": config.seed,
                                           "summary": summary}, indent=2) + "\n").encode())
     lines = ["# Incremental dataset augmentation (Algorithm 3.1, Fig. 3.14)", "",
@@ -346,8 +349,9 @@ def augmentation_experiment(data_path: str | os.PathLike, latent_dir: str | os.P
 
 def augment_table(summary: dict) -> list[str]:
     """Fig. 3.14 in Markdown: the mean miss over the first 10 added throws and over the last ones."""
-    tail = next(iter(summary.values()))["last_n"]
-    return [f"| space | mean miss, first 10 added, m | mean miss, last {tail}, m |", "|---|---|---|",
+    some = next(iter(summary.values()))
+    first, tail = some.get("first_n", 10), some["last_n"]
+    return [f"| space | mean miss, first {first} added, m | mean miss, last {tail}, m |", "|---|---|---|",
             *(f"| {RL_NAMES[k]} | {v['first_10_mean_m']:.3f} | {v['last_mean_m']:.3f} |" for k, v in summary.items())]
 
 

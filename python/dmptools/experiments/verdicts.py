@@ -1,5 +1,5 @@
 """Checks of the dissertation's claims: each states its claim, its statistic, the replicate unit
-and n, and gives one of four outcomes.
+and n, and gives one of three outcomes.
 
 A table cell is a :class:`Sample`: the replicate values behind it (the means of training seeds, or
 the per-item errors of one run, averaged per source image where samples are copies of one
@@ -9,6 +9,7 @@ are compared by a paired test, any others by Welch's test, from the summaries if
 ordering **holds** where the means are in the claimed order and the test gives p < 0.05; it is a
 **tendency** where the means are in order without that; otherwise it is **not reproduced**.
 
+A check with nothing to compare (fewer than two cells) says so and counts for neither side.
 Every check is fed the dissertation's own numbers by the test suite and must hold on them: a check
 that its source fails tests the wrong claim.
 """
@@ -78,27 +79,39 @@ class Verdict:
         return f"| {self.claim} | {shown} | {self.statistic} | {unit} |"
 
 
-def compare(a: Sample, b: Sample) -> tuple[str, float, int]:
-    """(statistic text, two-sided p, n) of the test of a against b: paired t across the shared
-    items where both carry values of the same items, else Welch's t (from the summaries when the
-    values are unknown). p is nan where a test is impossible (one replicate, no spread)."""
-    if a.values is not None and b.values is not None and a.pairs is not None and a.pairs == b.pairs \
-            and a.n == b.n and a.n > 1:
+def compare(a: Sample, b: Sample, rank: bool = False) -> tuple[str, float, int]:
+    """(statistic text, two-sided p, n) of the test of a against b: paired across the shared items
+    where both carry values of the same items, else Welch's t (from the summaries when the values
+    are unknown). ``rank``: Wilcoxon's signed-rank test (paired) or Mann-Whitney's U instead of t,
+    for values censored at a common maximum. p is nan where a test is impossible (one replicate,
+    no spread)."""
+    paired = a.values is not None and b.values is not None and a.pairs is not None and a.pairs == b.pairs
+    if paired and a.n != b.n:
+        raise ValueError(f"cells of the same items ({a.pairs!r}) hold {a.n} and {b.n} values")
+    if paired and a.n > 1:
         d = np.subtract(a.values, b.values)
         if np.all(d == d[0]):
             return f"paired: every difference {d[0]:.3g}", (0.0 if d[0] != 0 else 1.0), a.n
+        if rank:
+            w = stats.wilcoxon(a.values, b.values)
+            return f"paired Wilcoxon W = {w.statistic:.0f}, {format_p(float(w.pvalue))}", float(w.pvalue), a.n
         t, p = stats.ttest_rel(a.values, b.values)
         return f"paired t({a.n - 1}) = {t:.2f}, {format_p(float(p))}", float(p), a.n
     n = min(a.n, b.n)
-    if a.n < 2 or b.n < 2 or (a.sd == 0 and b.sd == 0):
+    if a.n < 2 or b.n < 2:
         return "no test (one replicate)", math.nan, n
+    if a.sd == 0 and b.sd == 0:
+        return "no test (no spread)", math.nan, n
+    if rank and a.values is not None and b.values is not None:
+        u = stats.mannwhitneyu(a.values, b.values)
+        return f"Mann-Whitney U = {u.statistic:.0f}, {format_p(float(u.pvalue))}", float(u.pvalue), n
     t, p = stats.ttest_ind_from_stats(a.mean, a.sd, a.n, b.mean, b.sd, b.n, equal_var=False)
     return f"Welch t = {t:.2f}, {format_p(float(p))}", float(p), n
 
 
-def less(a: Sample, b: Sample, claim: str) -> Verdict:
-    """The claim ``a < b``."""
-    text, p, n = compare(a, b)
+def less(a: Sample, b: Sample, claim: str, rank: bool = False) -> Verdict:
+    """The claim ``a < b`` (``rank``: tested by ranks, see :func:`compare`)."""
+    text, p, n = compare(a, b, rank)
     return Verdict(claim, _outcome(a.mean < b.mean, p), f"{a.mean:.3g} vs {b.mean:.3g}; {text}", _unit(a, b), n, p)
 
 
@@ -115,10 +128,17 @@ def times_less(a: Sample, b: Sample, factor: float, claim: str) -> Verdict:
 
 def best(a: Sample, others: Sequence[Sample], claim: str) -> Verdict:
     """The claim that ``a`` is below each of ``others``: tested against each, the weakest of the
-    comparisons decides (and is the one shown)."""
-    rank = {HELD: 0, TENDENCY: 1, NOT_REPRODUCED: 2}
-    tried = [less(a, o, claim) for o in others]
-    worst = max(tried, key=lambda v: (rank[v.outcome], -math.inf if math.isnan(v.p) else v.p))
+    comparisons decides and is the one shown (a reversal before a tendency before a held
+    ordering; among reversals the cell furthest below ``a``, among the others the largest p)."""
+    severity = {HELD: 0, TENDENCY: 1, NOT_REPRODUCED: 2}
+
+    def weakness(pair: tuple[Verdict, Sample]) -> tuple:
+        x, other = pair
+        if x.outcome == NOT_REPRODUCED:
+            return severity[x.outcome], a.mean - other.mean
+        return severity[x.outcome], math.inf if math.isnan(x.p) else x.p
+
+    worst = max(zip((less(a, o, claim) for o in others), others), key=weakness)[0]
     return Verdict(claim, worst.outcome, f"against the closest: {worst.statistic}", worst.unit, worst.n, worst.p)
 
 

@@ -21,8 +21,9 @@ from dmptools.throwing.throws import generate_throws
 TRAIN_BOX = ((1.5, 3.0), (0.0, 1.5))
 
 
-def grids(n_train: int = 10, n_test: int = 7) -> tuple[np.ndarray, np.ndarray]:
-    """The n_train^2 training targets and the n_test^2 test targets in between them (3.4.3, Fig. 3.8)."""
+def grids(n_train: int, n_test: int) -> tuple[np.ndarray, np.ndarray]:
+    """The n_train^2 training targets and the n_test^2 test targets in between them (3.4.3, Fig. 3.8:
+    10 and 7; the experiments' defaults are dmptools.experiments.configs.GPR)."""
     (d0, d1), (h0, h1) = TRAIN_BOX
     d, h = np.linspace(d0, d1, n_train), np.linspace(h0, h1, n_train)
     train = np.column_stack([g.ravel() for g in np.meshgrid(d, h)])
@@ -71,7 +72,7 @@ def fit_gpr(queries: np.ndarray, theta: np.ndarray, seed: int = 0, restarts: int
 
 
 def gpr_experiment(spaces: dict, arm: Arm | None = None, seed: int = 0, progress=None,
-                   n_train: int = 10, n_test: int = 7) -> dict:
+                   *, n_train: int, n_test: int) -> dict:
     """Throwing errors (m) on the test grid for GPR in the DMP space and in each latent space of
     ``spaces`` ({name: LatentSpace}). Returns {space: {"errors": (49,), "test": (49, 2), ...}}."""
     arm = arm or Arm()

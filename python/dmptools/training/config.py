@@ -6,6 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 
 from dmptools.nets import NAMES
+from dmptools.parallel import check_parallel
 
 LOSSES = {"dmp": ("parameter", "trajectory"), "aldmp": ("parameter", "path")}
 TARGET_FRAMES = ("digit", "image")
@@ -70,8 +71,9 @@ class TrainConfig:
             raise ValueError(f"target_frame must be 'digit' or 'image', got {self.target_frame!r}")
         if self.device not in ("auto", "cpu", "cuda") and not self.device.startswith("cuda:"):
             raise ValueError(f"device must be auto, cpu or cuda[:N], got {self.device!r}")
-        if self.threads < 0 or self.classifier_epochs < 1:
-            raise ValueError("threads must be >= 0 and classifier_epochs >= 1")
+        check_parallel("threads", self.threads, zero_ok=True)
+        if self.classifier_epochs < 1:
+            raise ValueError(f"classifier_epochs must be >= 1, got {self.classifier_epochs}")
 
     def phase_loss(self, epoch: int) -> str:
         """The loss of epoch ``epoch`` (counted from 1): parameter while pretraining, then ``loss``."""
