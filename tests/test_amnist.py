@@ -145,3 +145,11 @@ def test_table_2_2_can_split_by_copy_and_resample_to_one_timing():
         import_amnist(SOURCE, split_by="copy")
     with pytest.raises(ValueError, match="timing must be one of human, common"):
         import_amnist(SOURCE, timing="fast")
+
+
+@pytest.mark.parametrize("copies", [0, 10**6, 2.5, True])
+def test_a_copy_count_no_run_needs_is_refused_before_reading(copies, tmp_path):
+    with pytest.raises(ValueError, match="copies must be a whole number from 1 to 1000"):
+        from dmptools.digits.amnist import import_amnist
+
+        import_amnist(tmp_path, copies=copies)  # refused before the (missing) files are looked at

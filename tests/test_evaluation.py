@@ -461,3 +461,15 @@ def test_the_real_handwriting_benchmark(runs, tmp_path, small_classifier):
     assert is_benchmark(data.manifest) and not is_benchmark(dissertation.manifest)
     retimed = {**data.manifest, "settings": {**data.manifest["settings"], "timing": "common"}}
     assert not is_benchmark(retimed)  # the benchmark scores the people's own timing
+
+
+def test_compare_md_keeps_its_tables_whole_for_any_run_name():
+    """A '|' or a line break in a run's name (names come from folders) stays inside its cell."""
+    from dmptools.evaluation.report import compare_md
+
+    o = {"n": 3, "mean": 1.0, "std": 0.1}
+    r = {"dataset": "/d/x.npz", "split": "test", "errors": {"a|b": o, "c\nd": o},
+         "test": {"t": 2.0, "df": 2, "p": 0.2, "paired": True}}
+    rows = [line for line in compare_md(r).splitlines() if line.startswith("|")]
+    assert len(rows) == 4 and all(line.replace("\\|", "").count("|") == 4 for line in rows)
+    assert "a\\|b" in rows[2] and "c d" in rows[3]

@@ -318,3 +318,23 @@ def test_a_damaged_marker_is_redone_and_a_fork_storm_refused(tmp_path):
     r = CliRunner().invoke(app, ["reproduce", "--scale", "test", "--jobs", "1000", "--out", str(tmp_path / "o")])
     assert r.exit_code == 1 and "jobs must be a whole number from 1 to" in r.output
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("args, option", [
+    (["eval", "run", "r", "--data", "d.npz", "--threads", "2147483648"], "threads"),
+    (["eval", "compare", "a", "b", "--data", "d.npz", "--threads", "100000"], "threads"),
+    (["train", "--data", "d.npz", "--model", "cimednet", "--out", "r", "--threads", "100000"], "threads"),
+    (["throw-rl", "augment", "--data", "d", "--latent", "l", "--out", "o", "--jobs", "1000"], "jobs"),
+])
+def test_parallelism_far_beyond_the_cores_is_refused_before_any_work(tmp_path, args, option):
+    """Thousands of threads or workers are a segfault or a fork storm, not speed (issue 21)."""
+    import os
+
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        r = CliRunner().invoke(app, args)
+    finally:
+        os.chdir(cwd)
+    assert r.exit_code != 0 and f"{option} must be a whole number from" in " ".join(r.output.split())
+    assert not any(tmp_path.iterdir())

@@ -36,6 +36,7 @@ from dmptools.primitives import ALDMP, DMP
 TRAIN_DIGITS = (3, 5)
 SOURCE_SIZE = 28
 SPLIT_BY = ("source", "copy")
+MAX_COPIES = 1000  # the 3s and 5s x 1,000 copies of 40 x 40 px: about 15 GB; no run needs more
 COPIES = 10  # samples per training image, original and affine copies: 2.5.1.1's 1,170 images per digit to 11,700
 TIMINGS = ("human", "common")
 COMMON_SAMPLES = 101  # 1 s at dt = 0.01: about the people's median for the 3s and 5s (104 and 101 samples)
@@ -141,11 +142,12 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
     module docstring; splitting by copy is only for ``train_digits_only`` (elsewhere it would put
     copies of the benchmark's test images into training).
     ``progress(stage, done, total)`` follows the stages "reading" (files) and "fitting" (samples)."""
+    if isinstance(copies, bool) or not isinstance(copies, int) or not 1 <= copies <= MAX_COPIES:
+        raise ValueError(f"copies must be a whole number from 1 to {MAX_COPIES} (samples per image: the "
+                         f"dissertation's is {COPIES}), got {copies!r}")
     source = Path(source)
     if not (source / "images.npz").is_file() or not (source / "trajectories").is_dir():
         raise FileNotFoundError(f"{source} does not look like the a-MNIST folder (images.npz and trajectories/)")
-    if copies < 1:
-        raise ValueError(f"copies must be >= 1, got {copies}")
     if len(split_fractions) not in (2, 3) or min(split_fractions) < 0 or abs(sum(split_fractions) - 1) > 1e-9:
         raise ValueError(f"split_fractions must be 2 or 3 non-negative shares summing to 1, got {split_fractions}")
     if split_by not in SPLIT_BY:

@@ -18,6 +18,7 @@ import numpy as np
 
 from dmptools import _core
 from dmptools.digits.assemble import uniform_path
+from dmptools.parallel import check_parallel
 
 NORMS = {"none": 0, "lengths": 1, "path": 2}
 
@@ -64,6 +65,7 @@ def dtw_distances(paths_a: Sequence, paths_b: Sequence, normalize: str = "length
     |i - j| <= max(band, |n - m|); None for the full table. Computed in the C++ core, pairs
     spread over ``threads`` threads (0: all cores), the GIL released.
     """
+    check_parallel("threads", threads, zero_ok=True)
     if len(paths_a) != len(paths_b):
         raise ValueError(f"{len(paths_a)} paths against {len(paths_b)}: pairs need equal counts")
     a = [_points(p, f"paths_a[{i}]") for i, p in enumerate(paths_a)]

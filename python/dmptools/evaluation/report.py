@@ -18,6 +18,7 @@ from dmptools.evaluation import figures, legibility, realwriting
 from dmptools.evaluation.evaluate import Evaluation, EvaluationError, evaluate
 from dmptools.evaluation.stats import anova_tukey, format_p, paired_t_test, repeated_anova, summarize, t_test
 from dmptools.fileio import atomic_file, file_sha256, writable_dir
+from dmptools.parallel import check_parallel
 from dmptools.training.run import load_run
 
 
@@ -74,6 +75,7 @@ def evaluate_run(run_dir: str | os.PathLike, data_path: str | os.PathLike, split
     backgrounds of each size as well. ``total(n)`` announces the number of progress steps.
     ``judge_cache``: where the legibility judge is kept (default: beside ``out``).
     """
+    check_parallel("threads", threads, EvaluationError, zero_ok=True)
     run = load_run(run_dir)
     data_path = Path(data_path)
     data = load_dataset(data_path)
@@ -182,6 +184,7 @@ def compare_runs(run_dirs: Sequence[str | os.PathLike], data_path: str | os.Path
     one-way ANOVA with Tukey's HSD. Written as compare.md and compare.json into ``out``."""
     if len(run_dirs) < 2:
         raise EvaluationError("compare needs at least two runs")
+    check_parallel("threads", threads, EvaluationError, zero_ok=True)
     data_path = Path(data_path)
     data = load_dataset(data_path)
     names = list(names) if names else [Path(r).name for r in run_dirs]
@@ -204,10 +207,15 @@ def compare_runs(run_dirs: Sequence[str | os.PathLike], data_path: str | os.Path
     return result
 
 
+def _cell(text: str) -> str:
+    """A name as one Markdown table cell: a '|' escaped, line breaks as spaces."""
+    return " ".join(str(text).split()).replace("|", "\\|")
+
+
 def compare_md(r: dict) -> str:
-    lines = [f"# Comparison on {Path(r['dataset']).name}, split {r['split']}", "",
+    lines = [f"# Comparison on {_cell(Path(r['dataset']).name)}, split {r['split']}", "",
              "| run | n | DTW error, px (mean ± std) |", "|---|---|---|"]
-    lines += [f"| {k} | {v['n']} | {_pm(v)} |" for k, v in r["errors"].items()]
+    lines += [f"| {_cell(k)} | {v['n']} | {_pm(v)} |" for k, v in r["errors"].items()]
     t = r["test"]
     lines.append("")
     if "t" in t:
@@ -216,12 +224,12 @@ def compare_md(r: dict) -> str:
     elif "ci95" in t["pairs"][0]:
         lines += [f"One-way ANOVA: F({t['df_between']}, {t['df_within']}) = {t['F']:.2f}, {format_p(t['p'])}", "",
                   "| a | b | mean difference (a - b), px | 95 % interval | Tukey HSD |", "|---|---|---|---|---|"]
-        lines += [f"| {p['a']} | {p['b']} | {p['mean_difference']:.3f} | [{p['ci95'][0]:.3f}, {p['ci95'][1]:.3f}] | "
-                  f"{format_p(p['p'])} |" for p in t["pairs"]]
+        lines += [f"| {_cell(p['a'])} | {_cell(p['b'])} | {p['mean_difference']:.3f} | [{p['ci95'][0]:.3f}, "
+                  f"{p['ci95'][1]:.3f}] | {format_p(p['p'])} |" for p in t["pairs"]]
     else:
         lines += [f"Repeated-measures ANOVA (the same samples): F({t['df_between']}, {t['df_within']}) = "
                   f"{t['F']:.2f}, {format_p(t['p'])}", "",
                   "| a | b | mean difference (a - b), px | paired t | Holm-corrected |", "|---|---|---|---|---|"]
-        lines += [f"| {p['a']} | {p['b']} | {p['mean_difference']:.3f} | t({p['df']}) = {p['t']:.2f} | "
+        lines += [f"| {_cell(p['a'])} | {_cell(p['b'])} | {p['mean_difference']:.3f} | t({p['df']}) = {p['t']:.2f} | "
                   f"{format_p(p['p'])} |" for p in t["pairs"]]
     return "\n".join(lines) + "\n"
