@@ -72,6 +72,14 @@ def test_a_preview_must_be_png(tmp_path):
     assert r.exit_code == 2 and "give a .png path" in _text(r.output) and not (tmp_path / "d.npz").exists()
 
 
+def test_a_preview_may_not_replace_the_dataset(tmp_path):
+    (tmp_path / "x.png").write_bytes(b"an older file")
+    r = CliRunner().invoke(app, ["gen-data", "digits", "--n-per-digit", "1", "--out", str(tmp_path / "x.png"),
+                                 "--preview", str(tmp_path / "x.png")])
+    assert r.exit_code == 2 and "would replace the dataset" in _text(r.output)
+    assert (tmp_path / "x.png").read_bytes() == b"an older file"
+
+
 _WRITER = """
 import sys, time
 from dmptools.fileio import atomic_file, clean_exit_on_signals

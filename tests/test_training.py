@@ -300,6 +300,10 @@ def test_resume_of_a_run_killed_in_its_first_epoch(small, tmp_path):
         (tmp_path / "killed" / name).unlink()
     train(None, tmp_path / "killed", resume=True)
     _assert_same_weights(tmp_path / "whole" / "last.pt", tmp_path / "killed" / "last.pt")
+    (tmp_path / "killed" / "last.pt").unlink()  # best.pt kept: resuming would overwrite a trained run
+    with pytest.raises(RunError, match="holds best.pt but no last.pt"):
+        train(None, tmp_path / "killed", resume=True)
+    assert (tmp_path / "killed" / "best.pt").is_file()
     (tmp_path / "killed" / "config.json").write_text("{ not json")
     with pytest.raises(RunError, match="not readable JSON"):
         train(None, tmp_path / "killed", resume=True)

@@ -24,6 +24,8 @@ def _outputs(out: Path, preview: Path | None) -> None:
     if preview is not None:
         if preview.suffix.lower() != ".png":
             raise typer.BadParameter(f"--preview {preview}: previews are PNG images, give a .png path")
+        if preview.resolve() == out.resolve():
+            raise typer.BadParameter(f"--preview {preview} is the --out file: the preview would replace the dataset")
         writable_file(preview, typer.BadParameter)
 
 

@@ -1,7 +1,10 @@
-"""Robot ball throwing (chapter 3): the arm, ball flight, throwing trajectories (3.20-3.27)."""
+"""Robot ball throwing (chapter 3): the arm, ball flight, throwing trajectories (3.20-3.27), and
+the throwing dataset (``load_dataset``, as ``dmptools.digits.load_dataset`` reads digit datasets)."""
 
 from dmptools.throwing.arm import Arm
 from dmptools.throwing.ballistics import flight, height_at, release
+from dmptools.throwing.dataset import ThrowingDataset, load_dataset
 from dmptools.throwing.trajectory import start_of_throw, throw_polynomial, throw_timing
 
-__all__ = ["Arm", "flight", "height_at", "release", "start_of_throw", "throw_polynomial", "throw_timing"]
+__all__ = ["Arm", "ThrowingDataset", "flight", "height_at", "load_dataset", "release", "start_of_throw",
+           "throw_polynomial", "throw_timing"]

@@ -109,6 +109,11 @@ class _Loop:
             log(f"{out} is complete ({self.epoch} epochs): nothing to resume" if done else
                 f"resuming {out} after epoch {self.epoch} of at most {config.epochs}")
         else:
+            if stored is not None:
+                if (out / "best.pt").exists():  # trained once: starting over would overwrite its best weights
+                    raise RunError(f"cannot resume {out}: it holds best.pt but no last.pt, the checkpoint a run "
+                                   "resumes from; train into another --out, or remove the run to start it over")
+                log(f"{out} has no last.pt (stopped in its first epoch): training it from epoch 1")
             self._optimizer_state = None
             self.model.head.fit(self.data.train.params.double())
             if config.conv_init == "classifier":
