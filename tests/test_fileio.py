@@ -168,3 +168,37 @@ def test_temporaries_of_other_hosts_and_fresh_old_ones_are_left_alone(tmp_path):
     with atomic_file(target) as f:
         f.write(b"new")
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["d.npz", other_host.name, fresh_old.name])
+
+
+def test_json_nested_thousands_deep_or_too_big_is_an_error_naming_the_file(tmp_path):
+    """Manifests, run configs, step markers and a-MNIST files are parsed with limits: a hostile
+    document is refused with the file's name, never a RecursionError (issue 21)."""
+    import json
+
+    import numpy as np
+
+    from dmptools.digits.amnist import read_trajectory
+    from dmptools.digits.dataset import DatasetError, load_dataset
+    from dmptools.experiments.runner import finished
+    from dmptools.fileio import parse_json
+    from dmptools.training.rundir import RunError, read_run_config
+
+    deep = "[" * 200_000 + "]" * 200_000
+    with pytest.raises(ValueError, match="x.json: its JSON is nested too deep"):
+        parse_json(deep, "x.json")
+    with pytest.raises(ValueError, match="more than the 10"):
+        parse_json("[" + "1," * 10 + "1]", "y.json", limit=10)
+    assert parse_json(b'{"a": [1, 2]}', "z.json") == {"a": [1, 2]}
+    np.savez(tmp_path / "d.npz", manifest=np.frombuffer(deep.encode(), dtype=np.uint8))
+    with pytest.raises(DatasetError, match="its manifest.*nested too deep"):
+        load_dataset(tmp_path / "d.npz")
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "config.json").write_text(deep)
+    with pytest.raises(RunError, match="config.json: its JSON is nested too deep"):
+        read_run_config(tmp_path / "run")
+    (tmp_path / "step").mkdir()
+    (tmp_path / "step" / "step.json").write_text(deep)
+    assert finished(tmp_path / "step", "key") is None  # redone, not a crash
+    (tmp_path / "t.json").write_text(json.dumps({"Path": deep[1:-1], "Image number": 1, "Image shape": 3}))
+    with pytest.raises(ValueError, match="t.json: not an a-MNIST trajectory file"):
+        read_trajectory(tmp_path / "t.json")

@@ -138,6 +138,22 @@ def file_sha256(path: str | os.PathLike) -> str:
     return h.hexdigest()
 
 
+JSON_LIMIT = 64 << 20  # bytes of JSON one document of ours may hold (manifests and configs are kilobytes)
+
+
+def parse_json(data: str | bytes, where: str, error: type[Exception] = ValueError, limit: int = JSON_LIMIT):
+    """JSON read from a file, bounded: more than ``limit`` bytes, or nesting too deep for the parser
+    (a hostile file of thousands of levels), is ``error`` naming ``where``, never a RecursionError."""
+    if len(data) > limit:
+        raise error(f"{where}: {len(data):,} bytes of JSON, more than the {limit:,} a dmptools file holds")
+    try:
+        return json.loads(data)
+    except RecursionError:
+        raise error(f"{where}: its JSON is nested too deep to read") from None
+    except ValueError as e:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
+        raise error(f"{where} is not readable JSON: {e}") from None
+
+
 def writable_dir(path: str | os.PathLike, error: type[Exception] = ValueError) -> Path:
     """Creates the folder ``path`` if needed and checks that it can be written, before any work;
     raises ``error`` with a one-line reason otherwise."""
@@ -200,7 +216,7 @@ def read_npz(path: str | os.PathLike, fmt: str, version: int, required, optional
             names = set(z.files)
             if "manifest" not in names:
                 raise error(f"{path} is not a {fmt} {kind} (no manifest)")
-            manifest = json.loads(bytes(z["manifest"]).decode())
+            manifest = parse_json(bytes(z["manifest"]), f"{path} (its manifest)", error)
             if not isinstance(manifest, dict):
                 raise error(f"{path} is not a {fmt} {kind} (its manifest is not a JSON object)")
             if manifest.get("format") != fmt:

@@ -19,7 +19,6 @@ quintic schedule of s-MNIST, instead of the person's own.
 
 from __future__ import annotations
 
-import json
 import re
 import zipfile
 import zlib
@@ -30,6 +29,7 @@ import numpy as np
 
 from dmptools.digits import render as R
 from dmptools.digits.assemble import Progress, assemble, uniform_path
+from dmptools.fileio import parse_json
 from dmptools.splits import assign_splits
 from dmptools.primitives import ALDMP, DMP
 
@@ -45,8 +45,8 @@ COMMON_SAMPLES = 101  # 1 s at dt = 0.01: about the people's median for the 3s a
 def read_trajectory(path: Path) -> tuple[int, int, np.ndarray]:
     """(MNIST index, label, points (n, 3) of x, y in 28 px image pixels and t in ms) of one file."""
     try:
-        record = json.loads(Path(path).read_text())
-        points = np.asarray(json.loads("[" + record["Path"] + "]"), dtype=np.float64)
+        record = parse_json(Path(path).read_bytes(), str(path), limit=1 << 20)  # a few kB each
+        points = np.asarray(parse_json("[" + record["Path"] + "]", str(path), limit=1 << 20), dtype=np.float64)
         index, label = int(record["Image number"]), int(record["Image shape"])
     except (OSError, ValueError, KeyError, TypeError) as e:
         raise ValueError(f"{path}: not an a-MNIST trajectory file ({e})") from e

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
 
-from dmptools.fileio import atomic_file
+from dmptools.fileio import atomic_file, parse_json
 
 MARKER = "step.json"
 REF = "@"  # "@name/file" in a configuration: a file of step "name"
@@ -98,9 +98,9 @@ def finished(folder: Path, key: str) -> dict | None:
     if folder.is_symlink():
         return None
     try:
-        marker = json.loads((folder / MARKER).read_text())
+        marker = parse_json((folder / MARKER).read_bytes(), str(folder / MARKER))
     except (OSError, ValueError):
-        return None
+        return None  # unreadable, damaged or hostile: the step is redone
     if not isinstance(marker, dict) or marker.get("key") != key or not isinstance(marker.get("result"), dict):
         return None  # another configuration, or a damaged marker: the step is redone
     return marker["result"]

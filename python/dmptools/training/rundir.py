@@ -8,7 +8,7 @@ import io
 import json
 from pathlib import Path
 
-from dmptools.fileio import atomic_file, writable_dir
+from dmptools.fileio import atomic_file, parse_json, writable_dir
 
 RUN_FORMAT = "dmptools-run"
 RUN_VERSION = 1
@@ -56,8 +56,8 @@ def read_run_config(run: Path) -> dict:
     """The run's config.json, checked for format and version."""
     path = run / "config.json"
     try:
-        doc = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        doc = parse_json(path.read_bytes(), str(path), RunError)
+    except OSError as e:
         raise RunError(f"{path} is not readable JSON: {e}") from e
     if not isinstance(doc, dict) or doc.get("format") != RUN_FORMAT or doc.get("version") != RUN_VERSION:
         raise RunError(f"{path} is not a dmptools run of format version {RUN_VERSION}")
