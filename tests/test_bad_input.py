@@ -197,3 +197,14 @@ def test_an_aldmp_fit_of_a_path_beyond_double_range_says_so(scale):
 def test_too_few_trajectory_samples_are_refused_before_drawing():
     with pytest.raises(ValueError, match="n_samples must be at least 14"):
         DigitSettings(n_samples=13)
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("n_per_digit", True, "n_per_digit must be a whole number"),
+    ("n_per_digit", 2.5, "n_per_digit must be a whole number"),
+    ("image_size", 9000, "image_size must be a whole number of pixels from 16 to 8,192"),
+    ("background", 10**6, "background must be a whole number of pixels"),
+])
+def test_digit_settings_refuse_counts_and_sizes_beyond_bounds(field, value, message):
+    with pytest.raises(ValueError, match=message):
+        DigitSettings(**{field: value})

@@ -393,6 +393,21 @@ def test_image_conversion():
         read_grey("/nonexistent.png")
 
 
+def test_transparent_paper_is_white_and_a_blank_page_is_refused(tmp_path):
+    """An RGBA image whose paper is transparent black (as drawing apps save it) reads as dark ink
+    on white paper, not as a black page; a page of one grey level holds no writing."""
+    import cv2
+
+    rgba = np.zeros((40, 40, 4), np.uint8)
+    rgba[10:30, 18:22] = (0, 0, 0, 255)  # opaque black ink, the rest transparent
+    cv2.imwrite(str(tmp_path / "ink.png"), rgba)
+    g = read_grey(tmp_path / "ink.png")
+    assert g[0, 0] == pytest.approx(1.0) and g[20, 20] == pytest.approx(0.0)
+    cv2.imwrite(str(tmp_path / "blank.png"), np.full((40, 40, 3), 200, np.uint8))
+    with pytest.raises(ImageError, match="is blank"):
+        read_grey(tmp_path / "blank.png")
+
+
 def test_a_predicted_dmp_is_drawn_over_its_own_duration():
     """A network trained on 3 s writing and shown a 0.3 s human trajectory still writes its whole
     movement: the rollout follows the predicted tau alone, never the test trajectory's length."""

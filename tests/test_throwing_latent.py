@@ -126,3 +126,64 @@ def test_augmentation_lowers_the_throwing_error(throws, tmp_path):
     assert res.exit_code == 0, res.output
     assert set(json.loads((tmp_path / "aug" / "aug.json").read_text())["summary"]) == {"dmp", "pca", "ae-tanh"}
     assert len((tmp_path / "aug" / "aug.csv").read_text().splitlines()) == 1 + 3 * 4
+
+
+def test_latent_files_round_trip_and_an_unversioned_folder_still_loads(tmp_path):
+    """The written spaces load back to the same maps; a folder written before the format had a
+    version (no format keys) is read with the same checks."""
+    import io
+
+    import torch
+
+    from dmptools.throwing.latent import fit_autoencoder, latent_space_files, load_latent_spaces
+
+    data = generate_dataset(per_metre=4)
+    P = data.dmp_params
+    spaces = {"pca": fit_pca(P[:40]),
+              **{f"ae-{a}": fit_autoencoder(P[:40], P[40:], a, epochs=2, patience=2) for a in ("tanh", "linear")}}
+    for name, content in latent_space_files(spaces).items():
+        (tmp_path / name).write_bytes(content)
+    loaded = load_latent_spaces(tmp_path)
+    for k, s in spaces.items():
+        np.testing.assert_allclose(loaded[k].decode(loaded[k].encode(P)), s.decode(s.encode(P)), rtol=1e-6)
+    old = tmp_path / "old"
+    old.mkdir()
+    for k in ("ae-tanh", "ae-linear"):
+        s, b = spaces[k], io.BytesIO()
+        torch.save({"state_dict": s.model.state_dict(), "mean": torch.as_tensor(s.standardiser.mean),
+                    "scale": torch.as_tensor(s.standardiser.scale)}, b)
+        (old / f"{k}.pt").write_bytes(b.getvalue())
+    pca = spaces["pca"]
+    np.savez(old / "pca.npz", components=pca.model.components_, pca_mean=pca.model.mean_, mean=pca.standardiser.mean,
+             scale=pca.standardiser.scale, explained_variance=pca.model.explained_variance_)
+    legacy = load_latent_spaces(old)
+    np.testing.assert_allclose(legacy["pca"].encode(P), pca.encode(P))
+    with np.load(old / "pca.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    np.savez(old / "pca.npz", **{**arrays, "scale": -arrays["scale"]})
+    with pytest.raises(ValueError, match="pca.npz: scale must be positive"):
+        load_latent_spaces(old)
+
+
+def test_a_worker_setup_error_reaches_the_caller_as_itself(tmp_path):
+    """What a worker could not load is raised by its first job as the error itself (file and
+    problem), not as BrokenProcessPool; stop_workers kills a pool's workers at once."""
+    import time
+    from concurrent.futures import ProcessPoolExecutor
+
+    from dmptools.experiments import throwing as T
+    from dmptools.parallel import stop_workers
+
+    T._worker_setup(str(tmp_path / "none.npz"), str(tmp_path), (2.5, 0.75))
+    try:
+        with pytest.raises((ValueError, OSError), match="none.npz"):
+            T._rl_job(("dmp", 0, 0, 2, 0))
+    finally:
+        T._WORKER.clear()
+    pool = ProcessPoolExecutor(2)
+    futures = [pool.submit(time.sleep, 600) for _ in range(3)]
+    while not any(f.running() for f in futures):
+        time.sleep(0.05)
+    processes = list(pool._processes.values())
+    stop_workers(pool)
+    assert processes and not any(p.is_alive() for p in processes)

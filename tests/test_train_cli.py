@@ -76,3 +76,63 @@ def test_torchrun_two_processes_end_with_the_same_weights(tiny, tmp_path):
     last = load_run(out, which="last")
     assert weights_digest(last.model) == digests[0]
     assert torch.isfinite(torch.as_tensor(last.predict(torch.zeros(2, 40, 40).numpy()))).all()
+
+
+def test_one_training_per_run_directory_and_a_dead_writers_lock_is_taken_over(tiny, tmp_path):
+    """While a process holds a run directory, a second `train` into it is refused with a clear
+    message and writes nothing; once the holder is killed (SIGKILL: no cleanup), the kernel frees
+    the lock and training proceeds."""
+    import signal
+
+    out = tmp_path / "run"
+    out.mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time\nfrom dmptools.fileio import folder_lock\n"
+                               f"with folder_lock({str(out)!r}, 'training'):\n"
+                               "    print('locked', flush=True)\n    time.sleep(600)\n"],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        args = ["train", "--data", str(tiny), "--model", "cimednet", "--epochs", "1", "--out", str(out),
+                "--threads", "1"]
+        r = CliRunner().invoke(app, args)
+        assert r.exit_code == 1 and "another training is writing to" in r.output, r.output
+        assert sorted(p.name for p in out.iterdir()) == [".lock"]
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0, r.output
+    assert (out / "best.pt").is_file()
+
+
+def test_train_killed_with_sigkill_resumes_to_the_same_weights(tmp_path):
+    """`dmptools train` killed (SIGKILL) after its first epochs, then --resume: the same weights as
+    a run never interrupted, and no temporary file left behind."""
+    import signal
+    import time
+
+    data = tmp_path / "d.npz"
+    generate_digits(DigitSettings(n_per_digit=12, seed=4)).save(data)
+    common = ["--data", str(data), "--model", "cimednet", "--epochs", "20", "--pretrain-epochs", "2",
+              "--threads", "1"]
+    whole = subprocess.run([sys.executable, "-m", "dmptools", "train", *common, "--out", str(tmp_path / "whole")],
+                           capture_output=True, text=True)
+    assert whole.returncode == 0, whole.stderr
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "dmptools", "train", *common, "--out", str(killed)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    metrics = killed / "metrics.csv"
+    while proc.poll() is None and not (metrics.is_file() and len(metrics.read_text().splitlines()) >= 3):
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done = len(metrics.read_text().splitlines()) - 1
+    assert done < 20, "the run ended before it could be killed"
+    r = CliRunner().invoke(app, ["train", "--resume", "--out", str(killed)])
+    assert r.exit_code == 0, r.output
+    for name in ("best.pt", "last.pt"):
+        a = torch.load(tmp_path / "whole" / name, weights_only=True)["state_dict"]
+        b = torch.load(killed / name, weights_only=True)["state_dict"]
+        assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a), name
+    assert not [p.name for p in killed.iterdir() if ".tmp" in p.name or p.name.startswith(".")
+                and p.name != ".lock"]

@@ -233,3 +233,28 @@ def read_npz(path: str | os.PathLike, fmt: str, version: int, required, optional
     except (zipfile.BadZipFile, zlib.error, OSError, ValueError, KeyError, EOFError, json.JSONDecodeError) as e:
         raise error(f"{path} is not a readable {fmt} {kind}: {e}") from e
     return arrays, manifest
+
+
+@contextmanager
+def folder_lock(folder: str | os.PathLike, what: str, error: type[Exception] = OSError) -> Iterator[None]:
+    """One writer per folder: holds an exclusive lock on ``folder/.lock`` while the block runs.
+    A second writer gets ``error`` at once ("another <what> is writing to ..."); the lock of a
+    process that died is released by the kernel, so it is taken over. The lock file is never
+    followed through a symbolic link (a link to a file elsewhere would be truncated) and never
+    truncated."""
+    import fcntl
+
+    path = Path(folder) / ".lock"
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_NOFOLLOW, 0o666)
+    except OSError as e:
+        if path.is_symlink():
+            raise error(f"{path} is a symbolic link: remove it (dmptools keeps its lock file there)") from None
+        raise error(f"cannot open the lock file {path}: {e.strerror or e}") from None
+    with os.fdopen(fd, "w") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise error(f"another {what} is writing to {folder}: wait for it to end, or choose another "
+                        "folder") from None
+        yield

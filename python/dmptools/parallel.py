@@ -21,3 +21,16 @@ def check_parallel(name: str, value: int, error: type[Exception] = ValueError, z
         raise error(f"{name} must be a whole number from {low} to {limit} (four per core of this machine's "
                     f"{os.cpu_count() or 1}), got {value!r}")
     return value
+
+
+def stop_workers(pool) -> None:
+    """Stops a ProcessPoolExecutor now: the work not started is cancelled and the worker processes
+    are killed. On an error or a signal a command does not wait for results nobody will read (a
+    training can take an hour), and no worker outlives it."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        if p.is_alive():
+            p.terminate()
+    for p in processes:
+        p.join(timeout=10)

@@ -3,6 +3,9 @@ arguments and calls library functions."""
 
 from __future__ import annotations
 
+import os
+import sys
+
 import typer
 
 import dmptools
@@ -51,8 +54,22 @@ app.add_typer(throw_rl.app, name="throw-rl")
 app.command("reproduce")(reproduce)
 
 
+DEBUG_ENV = "DMPTOOLS_DEBUG"  # set (to anything but 0) for the traceback of an unexpected error
+
+
 def main() -> None:
+    """The command line. The commands report the errors they expect (bad values, bad files) in
+    their own words; anything else still ends in one line naming the error, not a traceback
+    (DMPTOOLS_DEBUG=1 shows it), and exit code 1."""
     from dmptools.fileio import clean_exit_on_signals
 
     clean_exit_on_signals()  # a terminated command leaves no temporary files
-    app()
+    try:
+        app()
+    except Exception as e:
+        if os.environ.get(DEBUG_ENV, "0") not in ("", "0"):
+            raise
+        message = " ".join(str(e).split()) or "no message"
+        print(f"error: {type(e).__name__}: {message} (an unexpected error; {DEBUG_ENV}=1 shows its traceback)",
+              file=sys.stderr)
+        sys.exit(1)

@@ -5,7 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
+
+from dmptools.cli.paths import out_path
 from typer.core import TyperGroup
+
+from dmptools.limits import check_side
 
 
 class _DefaultRun(TyperGroup):
@@ -28,8 +32,8 @@ def _sizes(text: str | None) -> tuple[int, ...]:
         sizes = tuple(int(s) for s in text.replace(" ", "").split(",") if s)
     except ValueError:
         raise typer.BadParameter(f"expected sizes like 60,120,200, got {text!r}") from None
-    if any(s < 16 for s in sizes):
-        raise typer.BadParameter(f"sizes must be at least 16 px, got {text!r}")
+    for s in sizes:
+        check_side("sizes", s, typer.BadParameter, low=16)
     return sizes
 
 
@@ -82,7 +86,8 @@ def compare(
     runs: list[Path] = typer.Argument(..., metavar="RUN...", help="Two or more run directories."),
     data: Path = typer.Option(..., "--data", help="Dataset file (.npz): every run is evaluated on its samples."),
     split: str = typer.Option("test", "--split", help="train, val or test."),
-    out: Path = typer.Option(None, "--out", help="Folder for compare.md and compare.json "
+    out: Path = typer.Option(None, "--out", parser=out_path,
+                             help="Folder for compare.md and compare.json "
                              "(default: comparison-<dataset>)."),
     threads: int = typer.Option(0, "--threads", min=0, help="Threads for DTW (0: all cores)."),
     unpaired: bool = typer.Option(False, "--unpaired", help="The dissertation's tests for independent samples "
@@ -104,7 +109,8 @@ def compare(
 def predict(
     images: list[Path] = typer.Argument(..., metavar="IMAGE...", help="PNG / JPEG files of any size."),
     run_dir: Path = typer.Option(..., "--run", help="Run directory from `dmptools train`."),
-    out: Path = typer.Option(Path("predictions"), "--out", help="Folder for the CSV, JSON and PNG files."),
+    out: Path = typer.Option(Path("predictions"), "--out", parser=out_path,
+                             help="Folder for the CSV, JSON and PNG files."),
     sheet: bool = typer.Option(False, "--sheet", help="First find a sheet of paper (photos, 2.5.8)."),
     duration: float = typer.Option(3.0, "--duration", help="Seconds for AL-DMP runs (quintic schedule)."),
 ) -> None:

@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import typer
 
+from dmptools.cli.paths import out_path
+
 from dmptools.digits.amnist import COPIES
 from dmptools.digits.generate import DigitSettings
 from dmptools.throwing.throws import GRID
@@ -41,6 +43,15 @@ def _save(data, out: Path, progress) -> Path:
     return path
 
 
+def _preview(write, data, preview: Path) -> None:
+    """Writes the preview after the dataset, with the same one-line error on a full disk."""
+    try:
+        typer.echo(f"preview: {write(data, preview)}")
+    except OSError as e:
+        typer.echo(f"Error: cannot write {preview}: {e.strerror or e} (the dataset was written)", err=True)
+        raise typer.Exit(1) from None
+
+
 def _digits(text: str) -> tuple[int, ...]:
     try:
         digits = tuple(sorted({int(d) for d in text.replace(" ", "").split(",") if d != ""}))
@@ -53,7 +64,8 @@ def _digits(text: str) -> tuple[int, ...]:
 
 @app.command("digits")
 def digits(
-    out: Path = typer.Option(..., "--out", help="Dataset file to write (.npz); written atomically."),
+    out: Path = typer.Option(..., "--out", parser=out_path,
+                             help="Dataset file to write (.npz); written atomically."),
     variant: str = typer.Option("s-mnist", help="s-mnist, awgn-19.0, awgn-9.5, mb, rc-awgn, gray or vts (2.5.1.2)."),
     style: str = typer.Option("s-mnist", "--style", help="Shape and style family: s-mnist (the dissertation's) or "
                               "natural (writer traits, alternative forms, MNIST's pen and normalisation, "
@@ -88,12 +100,13 @@ def digits(
         path = _save(data, out, progress)
     typer.echo(_summary(data, path))
     if preview:
-        typer.echo(f"preview: {write_preview(data, preview)}")
+        _preview(write_preview, data, preview)
 
 
 @app.command("amnist")
 def amnist(
-    out: Path = typer.Option(..., "--out", help="Dataset file to write (.npz)."),
+    out: Path = typer.Option(..., "--out", parser=out_path,
+                             help="Dataset file to write (.npz)."),
     source: Path = typer.Option(Path("../shared/data/amnist"), "--source", help="The a-MNIST folder (read only)."),
     image_size: int = typer.Option(40, "--image-size", min=16, help="Image size in px."),
     copies: int = typer.Option(COPIES, "--copies", min=1, help="Samples per training image (original + affine "
@@ -125,12 +138,13 @@ def amnist(
         path = _save(data, out, progress)
     typer.echo(_summary(data, path))
     if preview:
-        typer.echo(f"preview: {write_preview(data, preview)}")
+        _preview(write_preview, data, preview)
 
 
 @app.command("throwing")
 def throwing(
-    out: Path = typer.Option(..., "--out", help="Dataset file to write (.npz); written atomically."),
+    out: Path = typer.Option(..., "--out", parser=out_path,
+                             help="Dataset file to write (.npz); written atomically."),
     per_metre: int = typer.Option(GRID["per_metre"], "--per-metre", min=1,
                                   help="Targets per metre in distance and height (3.4.1)."),
     seed: int = typer.Option(0, "--seed", min=0, help="Seed of the train / validation / test split."),
@@ -144,14 +158,17 @@ def throwing(
     _outputs(out, preview)
     with stage_progress() as progress:
         progress("throwing", 0, 1)  # releases, timing and fits of the whole grid in one go
-        data = generate_dataset(per_metre=per_metre, seed=seed)
+        try:
+            data = generate_dataset(per_metre=per_metre, seed=seed)
+        except ValueError as e:  # a grid too large for this machine's memory among them
+            raise typer.BadParameter(str(e)) from e
         progress("throwing", 1, 1)
         path = _save(data, out, progress)
     typer.echo(f"wrote {path}: {len(data)} executable throws of {data.manifest['targets_asked']} targets "
                f"(rejected: {data.manifest['rejected']}); DMP fit error max {data.dmp_error.max():.2e} rad, "
                f"median {float(np.median(data.dmp_error)):.2e} rad")
     if preview:
-        typer.echo(f"preview: {write_dataset_figure(data, preview)}")
+        _preview(write_dataset_figure, data, preview)
 
 
 def _summary(data, path: Path) -> str:

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import typer
 
+from dmptools.cli.paths import out_path
+
 from dmptools.experiments.configs import GPR, RL, Augment, Latent
 
 app = typer.Typer(help="Robot ball throwing (chapter 3): latent spaces, reinforcement learning, GPR.",
@@ -33,7 +35,8 @@ def _show(lines: list[str], out: Path) -> None:
 @app.command("latent")
 def latent(
     data: Path = typer.Option(..., "--data", help="Throwing dataset from `dmptools gen-data throwing`."),
-    out: Path = typer.Option(..., "--out", help="Folder for latent.md/json/csv/png and the fitted spaces."),
+    out: Path = typer.Option(..., "--out", parser=out_path,
+                             help="Folder for latent.md/json/csv/png and the fitted spaces."),
     epochs: int = typer.Option(Latent.epochs, "--epochs", min=1, help="Maximum autoencoder epochs."),
     patience: int = typer.Option(Latent.patience, "--patience", min=1, help="Stop when validation stalls this long."),
     seed: int = typer.Option(Latent.seed, "--seed", min=0, help="Seed of the autoencoders' initialisation and "
@@ -50,7 +53,8 @@ def latent(
 @app.command("gpr")
 def gpr(
     latent: Path = typer.Option(..., "--latent", help="Folder written by `dmptools throw-rl latent`."),
-    out: Path = typer.Option(..., "--out", help="Folder for gpr.md/json/csv/png."),
+    out: Path = typer.Option(..., "--out", parser=out_path,
+                             help="Folder for gpr.md/json/csv/png."),
     seed: int = typer.Option(GPR.seed, "--seed", min=0, help="Seed of the GPR optimiser restarts."),
 ) -> None:
     """GPR from target to parameters in the DMP, AE and PCA spaces; Table 3.2 and Fig. 3.13."""
@@ -66,7 +70,8 @@ def gpr(
 def rl(
     data: Path = typer.Option(..., "--data", help="Throwing dataset (the initial throw and the spaces' spread)."),
     latent: Path = typer.Option(..., "--latent", help="Folder written by `dmptools throw-rl latent`."),
-    out: Path = typer.Option(..., "--out", help="Folder for rl.md/json/csv/png."),
+    out: Path = typer.Option(..., "--out", parser=out_path,
+                             help="Folder for rl.md/json/csv/png."),
     runs: int = typer.Option(RL.runs, "--runs", min=1, help="Sessions per target and space."),
     max_rollouts: int = typer.Option(RL.max_rollouts, "--max-rollouts", min=1, help="Rollouts per session at most."),
     seed: int = typer.Option(RL.seed, "--seed", min=0, help="Offset of every session's seed (a replicate)."),
@@ -86,7 +91,8 @@ def rl(
 def augment(
     data: Path = typer.Option(..., "--data", help="Throwing dataset (its arm)."),
     latent: Path = typer.Option(..., "--latent", help="Folder written by `dmptools throw-rl latent`."),
-    out: Path = typer.Option(..., "--out", help="Folder for aug.md/json/csv/png."),
+    out: Path = typer.Option(..., "--out", parser=out_path,
+                             help="Folder for aug.md/json/csv/png."),
     repetitions: int = typer.Option(Augment.repetitions, "--repetitions", min=1, help="Repetitions per space."),
     additions: int = typer.Option(Augment.additions, "--additions", min=1, help="Random targets added per repetition."),
     seed: int = typer.Option(Augment.seed, "--seed", min=0, help="Offset of every repetition's seed (a replicate)."),

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import typer
 
+from dmptools.cli.paths import out_path
+
 from dmptools.nets import NAMES
 from dmptools.training.config import TrainConfig
 
@@ -20,7 +22,8 @@ def train(
     epochs: int = typer.Option(TrainConfig.epochs, "--epochs", min=1, help="Maximum epochs, pretraining included."),
     pretrain_epochs: int = typer.Option(TrainConfig.pretrain_epochs, "--pretrain-epochs", min=0,
                                         help="The first K epochs use the parameter loss (2.5.2)."),
-    out: Path = typer.Option(..., "--out", help="Run directory to write (config, metrics, checkpoints, loss.png)."),
+    out: Path = typer.Option(..., "--out", parser=out_path,
+                             help="Run directory to write (config, metrics, checkpoints, loss.png)."),
     resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its last.pt."),
     lr: float = typer.Option(TrainConfig.lr, "--lr", help="Adam learning rate."),
     batch_size: int = typer.Option(TrainConfig.batch_size, "--batch-size", min=1,

@@ -30,6 +30,7 @@ import numpy as np
 from dmptools.digits import render as R
 from dmptools.digits.assemble import Progress, assemble, uniform_path
 from dmptools.fileio import parse_json
+from dmptools.limits import check_memory, check_side
 from dmptools.splits import assign_splits
 from dmptools.primitives import ALDMP, DMP
 
@@ -37,6 +38,7 @@ TRAIN_DIGITS = (3, 5)
 SOURCE_SIZE = 28
 SPLIT_BY = ("source", "copy")
 MAX_COPIES = 1000  # the 3s and 5s x 1,000 copies of 40 x 40 px: about 15 GB; no run needs more
+AMNIST_FILES, COPIED_IMAGES = 5_300, 2_400  # about: trajectory files, and the 3s and 5s among them (copied)
 COPIES = 10  # samples per training image, original and affine copies: 2.5.1.1's 1,170 images per digit to 11,700
 TIMINGS = ("human", "common")
 COMMON_SAMPLES = 101  # 1 s at dt = 0.01: about the people's median for the 3s and 5s (104 and 101 samples)
@@ -145,6 +147,9 @@ def import_amnist(source: str | Path, image_size: int = 40, dt: float = 0.01, co
     if isinstance(copies, bool) or not isinstance(copies, int) or not 1 <= copies <= MAX_COPIES:
         raise ValueError(f"copies must be a whole number from 1 to {MAX_COPIES} (samples per image: the "
                          f"dissertation's is {COPIES}), got {copies!r}")
+    check_side("image_size", image_size, low=16)
+    check_memory(f"a-MNIST with {copies} copies at {image_size} x {image_size} px",
+                 4.0 * image_size ** 2 * (COPIED_IMAGES * copies + AMNIST_FILES))
     source = Path(source)
     if not (source / "images.npz").is_file() or not (source / "trajectories").is_dir():
         raise FileNotFoundError(f"{source} does not look like the a-MNIST folder (images.npz and trajectories/)")

@@ -15,9 +15,11 @@ from dmptools.digits.backgrounds import background_bank, composite
 from dmptools.digits.dataset import SPLITS, DigitDataset
 from dmptools.digits.strokes import digit_path
 from dmptools.primitives import ALDMP, DMP
+from dmptools.limits import check_count, check_memory, check_side
 from dmptools.splits import assign_splits
 
 # The dissertation's named datasets, as settings on top of DigitSettings' defaults.
+MAX_PER_DIGIT = 1_000_000  # samples per digit class: 500 times the dissertation's largest set
 STYLES = ("s-mnist", "natural")  # shape and style families (natural.py for the second)
 VARIANTS: dict[str, dict] = {
     "s-mnist": {},
@@ -69,12 +71,13 @@ class DigitSettings:
         bad = [d for d in self.digits if d not in range(10)]
         if bad or not self.digits:
             raise ValueError(f"digits must be a non-empty subset of 0..9, got {self.digits}")
-        if self.n_per_digit < 1:
-            raise ValueError(f"n_per_digit must be >= 1, got {self.n_per_digit}")
-        if self.image_size < 16:
-            raise ValueError(f"image_size must be >= 16 px, got {self.image_size}")
-        if self.background is not None and self.background < self.image_size:
-            raise ValueError(f"background ({self.background} px) must be at least image_size ({self.image_size} px)")
+        check_count("n_per_digit", self.n_per_digit, MAX_PER_DIGIT)
+        check_side("image_size", self.image_size, low=16)
+        if self.background is not None:
+            check_side("background", self.background, low=1)
+            if self.background < self.image_size:
+                raise ValueError(f"background ({self.background} px) must be at least image_size "
+                                 f"({self.image_size} px)")
         if self.style not in STYLES:
             raise ValueError(f"unknown style {self.style!r}; choose one of {', '.join(STYLES)}")
         if self.one_way and self.style != "natural":
@@ -94,6 +97,17 @@ class DigitSettings:
         if self.n_samples < shortest:
             raise ValueError(f"n_samples must be at least {shortest} (a DMP's Euler rollout is stable only for "
                              f"tau > alpha_z dt / 4), got {self.n_samples}")
+        if self.only_split is not None:
+            labels = np.repeat(np.asarray(self.digits, np.int64), self.n_per_digit)
+            split = assign_splits(labels, self.split_fractions, np.random.default_rng([self.seed, 1 << 30]))
+            if not np.any(split == SPLITS[self.only_split]):
+                raise ValueError(f"only_split={self.only_split!r} keeps none of the {len(labels)} samples: give "
+                                 f"more samples per digit (n_per_digit={self.n_per_digit})")
+        n = len(self.digits) * self.n_per_digit
+        kept = n if self.only_split is None else n * self.split_fractions[list(SPLITS).index(self.only_split)]
+        side = self.background or self.image_size
+        check_memory(f"{n:,} images of {side} x {side} px",
+                     4.0 * (n * self.image_size ** 2 + (kept * side ** 2 if self.background else 0)))
 
 
 def _sample(settings: DigitSettings, label: int, index: int):
@@ -158,6 +172,7 @@ def generate_digits(settings: DigitSettings, progress: Progress | None = None) -
     """
     s = settings
     labels = np.repeat(np.asarray(s.digits, np.int64), s.n_per_digit)
+    split = assign_splits(labels, s.split_fractions, np.random.default_rng([s.seed, 1 << 30]))
     images = np.empty((len(labels), s.image_size, s.image_size), np.float32)
     trajectories = []
     for j, label in enumerate(labels):
@@ -169,7 +184,6 @@ def generate_digits(settings: DigitSettings, progress: Progress | None = None) -
         trajectories.append(traj)
     if progress:
         progress("drawing", len(labels), len(labels))
-    split = assign_splits(labels, s.split_fractions, np.random.default_rng([s.seed, 1 << 30]))
     if s.only_split is not None:
         keep = np.flatnonzero(split == SPLITS[s.only_split])
         labels, images, split = labels[keep], images[keep], split[keep]

@@ -24,25 +24,66 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from dmptools.limits import MAX_SIDE, human_bytes
+
+BLANK_RANGE = 0.05  # grey levels (0..1) an image must span to hold any writing
 
 class ImageError(ValueError):
     """An image file that cannot be read or used."""
 
 
+def image_size_of(path: Path) -> tuple[int, int] | None:
+    """(width, height) from the file's header, without decoding it; None where Pillow (which
+    matplotlib brings) does not know the format (OpenCV then decides)."""
+    import warnings
+
+    from PIL import Image, UnidentifiedImageError
+
+    bound, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None  # only the header is read: no bomb
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with Image.open(path) as im:
+                return im.size
+    except (UnidentifiedImageError, OSError, ValueError):
+        return None
+    finally:
+        Image.MAX_IMAGE_PIXELS = bound
+
+
 def read_grey(path: str | os.PathLike) -> np.ndarray:
-    """A PNG / JPEG file as a float32 grey image in [0, 1]."""
+    """A PNG / JPEG file as a float32 grey image in [0, 1]. Its size is checked from the header
+    before it is decoded (at most MAX_SIDE px a side); transparent pixels are paper (white); a
+    page without ink is refused."""
     path = Path(path)
     if not path.is_file():
         raise ImageError(f"no image file at {path}")
+    size = image_size_of(path)
+    if size is not None and max(size) > MAX_SIDE:
+        raise ImageError(f"{path} is {size[0]} x {size[1]} px: dmptools reads images of at most {MAX_SIDE} px a side "
+                         f"(decoded it would take about {human_bytes(4.0 * size[0] * size[1])}); scale it down first")
     data = np.fromfile(path, dtype=np.uint8)
     if data.size == 0:
         raise ImageError(f"{path} is empty")
-    img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE)
+    img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
     if img is None or img.size == 0:
         raise ImageError(f"{path} is not a readable image (PNG, JPEG, ...)")
-    if min(img.shape) < 8:
+    if max(img.shape[:2]) > MAX_SIDE:
+        raise ImageError(f"{path} is {img.shape[1]} x {img.shape[0]} px: dmptools reads images of at most "
+                         f"{MAX_SIDE} px a side; scale it down first")
+    if min(img.shape[:2]) < 8:
         raise ImageError(f"{path} is {img.shape[1]} x {img.shape[0]} px: too small to hold a digit")
-    return (img.astype(np.float32) / (65535.0 if img.dtype == np.uint16 else 255.0)).astype(np.float32)
+    full = 65535.0 if img.dtype == np.uint16 else 255.0
+    img = img.astype(np.float32) / full
+    if img.ndim == 3:
+        alpha = img[..., -1] if img.shape[2] in (2, 4) else None
+        colour = img[..., :-1] if alpha is not None else img
+        grey = colour[..., 0] if colour.shape[2] == 1 else cv2.cvtColor(colour[..., :3], cv2.COLOR_BGR2GRAY)
+        img = grey if alpha is None else alpha * grey + (1.0 - alpha)  # transparent: white paper
+    if float(img.max() - img.min()) < BLANK_RANGE:
+        raise ImageError(f"{path} is blank: its grey levels span only {img.min():.3f} to {img.max():.3f}, so there "
+                         "is no writing to follow")
+    return np.ascontiguousarray(img, dtype=np.float32)
 
 
 def _border(img: np.ndarray) -> np.ndarray:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from dmptools.limits import check_count
 from dmptools.throwing.throws import GRID
 
 SIZES = (60, 80, 120, 200, 360, 680)  # the input sizes of Tables 2.4 / 2.5
@@ -18,9 +19,7 @@ def _counts(owner: object, **limits: int) -> None:
     """Each named field a whole number from 1 to its limit: a count far beyond any experiment's
     (a billion RL sessions) is refused before work starts, not run."""
     for name, limit in limits.items():
-        value = getattr(owner, name)
-        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= limit:
-            raise ValueError(f"{type(owner).__name__}.{name} must be a whole number from 1 to {limit:,}, got {value!r}")
+        check_count(f"{type(owner).__name__}.{name}", getattr(owner, name), limit)
 
 
 @dataclass(frozen=True)

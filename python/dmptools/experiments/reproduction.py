@@ -3,12 +3,10 @@ and the run that writes report.md and report.json."""
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import time
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
 
@@ -16,7 +14,7 @@ from dmptools.experiments import chapter2, chapter3, realwriting
 from dmptools.experiments.configs import SCALES, Scale
 from dmptools.experiments.runner import ReproduceError, Step, run_plan, step_seconds
 from dmptools.experiments.sections import Experiment, Section
-from dmptools.fileio import atomic_file, writable_dir
+from dmptools.fileio import atomic_file, folder_lock, writable_dir
 from dmptools.parallel import check_parallel
 
 __all__ = ["EXPERIMENTS", "SCALES", "ReproduceError", "default_amnist", "plan", "reproduce", "settings"]
@@ -93,25 +91,6 @@ def plan(scale: str = "demo", only: Sequence[str] = (), amnist: str | os.PathLik
     return chosen, skipped, steps
 
 
-@contextmanager
-def _locked(out: Path) -> Iterator[None]:
-    """One reproduction per folder at a time. The lock file is never followed through a symbolic
-    link (a link to a file elsewhere would be truncated) and never truncated."""
-    try:
-        fd = os.open(out / ".lock", os.O_WRONLY | os.O_CREAT | os.O_NOFOLLOW, 0o666)
-    except OSError as e:
-        if (out / ".lock").is_symlink():
-            raise ReproduceError(f"{out / '.lock'} is a symbolic link: remove it (dmptools reproduce keeps its lock "
-                                 "file there)") from None
-        raise ReproduceError(f"cannot open the lock file {out / '.lock'}: {e.strerror or e}") from None
-    with os.fdopen(fd, "w") as f:
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise ReproduceError(f"another reproduction is running in {out}") from None
-        yield
-
-
 def reproduce(out: str | os.PathLike, scale: str = "demo", only: Sequence[str] = (), jobs: int = 2,
               threads: int = 1, force: bool = False, amnist: str | os.PathLike | None = "auto",
               events: Callable[..., None] | None = None, seeds: int | None = None) -> Path:
@@ -128,7 +107,7 @@ def reproduce(out: str | os.PathLike, scale: str = "demo", only: Sequence[str] =
     out = writable_dir(out, ReproduceError)
     sc = settings(scale, seeds)
     ctx = {"amnist": Path(amnist).resolve() if amnist is not None else None, "steps": out / "steps"}
-    with _locked(out):
+    with folder_lock(out, "reproduction", ReproduceError):
         t0 = time.time()
         results = run_plan(steps, out, jobs=jobs, threads=threads, force=force, events=events)
         sections = {n: EXPERIMENTS[n].report(results, sc, ctx) for n in chosen}

@@ -21,6 +21,7 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from dmptools.fileio import atomic_file, parse_json
+from dmptools.parallel import stop_workers
 
 MARKER = "step.json"
 REF = "@"  # "@name/file" in a configuration: a file of step "name"
@@ -218,8 +219,10 @@ def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads:
                                          "seconds": round(seconds, 1)}, indent=2).encode())
                 results[s.name] = result
                 emit("done", s, seconds=seconds)
-    finally:
-        pool.shutdown(cancel_futures=True)
+    except BaseException:  # an error, Ctrl-C or SIGTERM: the steps running are not waited for
+        stop_workers(pool)
+        raise
+    pool.shutdown()
     if failed:
         raise ReproduceError("; ".join(f"step {k} failed: {v}" for k, v in failed.items()))
     return results

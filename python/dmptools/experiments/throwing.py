@@ -23,9 +23,9 @@ import torch
 from dmptools.experiments.configs import GPR, RL, Augment, Latent
 from dmptools.experiments.published import TABLE_3_1, TABLE_3_2
 from dmptools.fileio import atomic_file, save_figure, writable_dir
-from dmptools.parallel import check_parallel
+from dmptools.parallel import check_parallel, stop_workers
 from dmptools.throwing.dataset import load_dataset
-from dmptools.throwing.latent import fit_autoencoder, fit_pca, reproduction_errors
+from dmptools.throwing.latent import fit_autoencoder, fit_pca, latent_space_files, reproduction_errors
 
 NAMES = {"ae-tanh": "AE", "pca": "PCA", "ae-linear": "AE with linear activation functions"}
 
@@ -68,17 +68,8 @@ def latent_experiment(data_path: str | os.PathLike, out: str | os.PathLike, conf
     for i in range(len(test)):
         w.writerow([i, f"{targets[i, 0]:.4f}", f"{targets[i, 1]:.4f}", *(f"{errors[k][i]:.6g}" for k in errors)])
     _write(out / "latent.csv", buf.getvalue().encode())
-    for k in ("ae-tanh", "ae-linear"):
-        s = spaces[k]
-        b = io.BytesIO()
-        torch.save({"state_dict": s.model.state_dict(), "mean": torch.as_tensor(s.standardiser.mean),
-                    "scale": torch.as_tensor(s.standardiser.scale)}, b)
-        _write(out / f"{k}.pt", b.getvalue())
-    pca = spaces["pca"]
-    b = io.BytesIO()
-    np.savez(b, components=pca.model.components_, pca_mean=pca.model.mean_, mean=pca.standardiser.mean,
-             scale=pca.standardiser.scale, explained_variance=pca.model.explained_variance_)
-    _write(out / "pca.npz", b.getvalue())
+    for name, content in latent_space_files(spaces).items():
+        _write(out / name, content)
     _latent_figure(spaces["ae-tanh"].encode(P), data.targets[:, 0], out / "latent.png")
     return result
 
@@ -173,29 +164,51 @@ RL_NAMES = {"dmp": "DMP", "pca": "PCA", "ae-tanh": "AE"}
 _WORKER: dict = {}
 
 
-def _rl_setup(data_path: str, latent_dir: str, start: tuple[float, float]) -> None:
-    """Per worker process: the dataset, the spaces, a simulator, and the common initial throw."""
+def _rl_inputs(data_path: str, latent_dir: str, start: tuple[float, float]):
+    """The dataset, the spaces (both validated) and the common initial throw."""
     from dmptools.throwing.latent import load_latent_spaces
-    from dmptools.throwing.sim import ThrowSimulator
 
-    torch.set_num_threads(1)
     data = load_dataset(data_path)
     spaces = load_latent_spaces(latent_dir)
     j0 = int(np.argmin(np.linalg.norm(data.targets - np.asarray(start), axis=1)))
-    _WORKER.update(data=data, spaces=spaces, sim=ThrowSimulator(data.arm), p0=data.dmp_params[j0])
+    return data, spaces, data.dmp_params[j0]
+
+
+def _rl_setup(data_path: str, latent_dir: str, start: tuple[float, float]) -> None:
+    """Per worker process: the dataset, the spaces, a simulator, and the common initial throw."""
+    from dmptools.throwing.sim import ThrowSimulator
+
+    torch.set_num_threads(1)
+    data, spaces, p0 = _rl_inputs(data_path, latent_dir, start)
+    _WORKER.update(data=data, spaces=spaces, sim=ThrowSimulator(data.arm), p0=p0)
+
+
+def _worker_setup(*setup_args) -> None:
+    """_rl_setup in a worker; an error is kept and raised by the worker's first job, so that it
+    reaches the user as itself (naming the file and the problem), not as a BrokenProcessPool."""
+    try:
+        _rl_setup(*setup_args)
+    except Exception as e:
+        _WORKER["error"] = e
+
+
+def _setup_error() -> None:
+    if "error" in _WORKER:
+        raise _WORKER["error"]
 
 
 def _run_jobs(fn, work: list, setup_args: tuple, jobs: int, progress) -> list:
     """fn over ``work`` in ``jobs`` worker processes set up by _rl_setup (in order), or in this
-    process when jobs is 1; ``progress(done, total)`` after each."""
+    process when jobs is 1; ``progress(done, total)`` after each. The files are read and checked
+    here first, before any worker starts; on an error or a signal the workers are stopped at once."""
     from concurrent.futures import ProcessPoolExecutor
 
-    pool = None
     if jobs <= 1:
         _rl_setup(*setup_args)
-        outputs = map(fn, work)
+        outputs, pool = map(fn, work), None
     else:
-        pool = ProcessPoolExecutor(jobs, initializer=_rl_setup, initargs=setup_args)
+        _rl_inputs(*setup_args)  # the dataset and the spaces validated here, before any worker starts
+        pool = ProcessPoolExecutor(jobs, initializer=_worker_setup, initargs=setup_args)
         outputs = pool.map(fn, work)
     results = []
     try:
@@ -203,15 +216,19 @@ def _run_jobs(fn, work: list, setup_args: tuple, jobs: int, progress) -> list:
             results.append(res)
             if progress:
                 progress(k + 1, len(work))
-    finally:
+    except BaseException:
         if pool is not None:
-            pool.shutdown()
+            stop_workers(pool)
+        raise
+    if pool is not None:
+        pool.shutdown()
     return results
 
 
 def _rl_job(job: tuple[str, int, int, int, int]) -> tuple[str, int, int, list[float], int | None]:
     from dmptools.throwing.rl import rl_run
 
+    _setup_error()
     space, ti, run, max_rollouts, seed = job
     w = _WORKER
     data, p0 = w["data"], w["p0"]
@@ -309,6 +326,7 @@ PENALTY_PLOT = 2.0  # non-executable throws (10 m) are drawn at 2 m
 def _aug_job(job: tuple[str, int, int, int]) -> tuple[str, int, list[float]]:
     from dmptools.throwing.gpr import augmentation_run
 
+    _setup_error()
     space, rep, additions, seed = job
     w = _WORKER
     sp = None if space == "dmp" else w["spaces"][space]

@@ -96,6 +96,9 @@ def fit_autoencoder(train: np.ndarray, val: np.ndarray, activation: str = "tanh"
     """Adam on the mean squared error of standardised parameters, at most ``epochs``, stopped when
     the validation error has not improved for ``patience``; the best-validation weights. (The
     experiments' epochs and patience: dmptools.experiments.configs.Latent.)"""
+    if len(train) < 2 or len(val) < 1:
+        raise ValueError(f"an autoencoder needs at least 2 training and 1 validation DMPs, got {len(train)} and "
+                         f"{len(val)}")
     st = Standardiser(train)
     torch.manual_seed(seed)
     model = Autoencoder(activation=activation)
@@ -134,33 +137,145 @@ def reproduction_errors(spec: DMP, params: np.ndarray, reproduced: np.ndarray) -
     return np.where(mask, np.linalg.norm(y1 - y0, axis=2), 0).sum(1) / n
 
 
-def load_latent_spaces(folder) -> dict[str, LatentSpace]:
-    """The spaces written by ``throw-rl latent`` (ae-tanh.pt, ae-linear.pt, pca.npz), validated."""
-    from pathlib import Path
+FORMAT, VERSION = "dmptools-latent-space", 1  # in every file of a latent-space folder
+FILES = ("ae-tanh.pt", "ae-linear.pt", "pca.npz")
+
+
+class LatentError(ValueError):
+    """A latent-space file that is missing, unreadable, foreign, of another version or of another shape."""
+
+
+def latent_space_files(spaces: dict[str, LatentSpace]) -> dict[str, bytes]:
+    """The files of a latent-space folder (ae-tanh.pt, ae-linear.pt: tensors only; pca.npz), each
+    with the format and its version, for ``load_latent_spaces``."""
+    import io
+    import json
+
+    files = {}
+    for k in ("ae-tanh", "ae-linear"):
+        s, b = spaces[k], io.BytesIO()
+        torch.save({"format": FORMAT, "version": VERSION, "kind": k, "state_dict": s.model.state_dict(),
+                    "mean": torch.as_tensor(s.standardiser.mean), "scale": torch.as_tensor(s.standardiser.scale)}, b)
+        files[f"{k}.pt"] = b.getvalue()
+    pca, b = spaces["pca"], io.BytesIO()
+    manifest = np.frombuffer(json.dumps({"format": FORMAT, "version": VERSION, "kind": "pca"}).encode(), np.uint8)
+    np.savez(b, manifest=manifest, components=pca.model.components_, pca_mean=pca.model.mean_,
+             mean=pca.standardiser.mean, scale=pca.standardiser.scale,
+             explained_variance=pca.model.explained_variance_)
+    files["pca.npz"] = b.getvalue()
+    return files
+
+
+def _header(path, doc: dict | None, kind: str) -> None:
+    """Format and version. A file without them was written before the format had a version: it
+    is read (as version 0) with the same checks of its values."""
+    if doc is None:
+        return
+    if doc.get("format") != FORMAT:
+        raise LatentError(f"{path} is not a dmptools latent-space file (format {doc.get('format')!r})")
+    if doc.get("version") != VERSION:
+        raise LatentError(f"{path} is latent-space format version {doc.get('version')!r}; this dmptools reads "
+                          f"version {VERSION}: rerun `dmptools throw-rl latent`")
+    if doc.get("kind") != kind:
+        raise LatentError(f"{path} holds the {doc.get('kind')!r} space, expected {kind!r}")
+
+
+def _standardiser(path, mean, scale, n: int) -> Standardiser:
+    st = Standardiser.__new__(Standardiser)
+    for name, a in (("mean", mean), ("scale", scale)):
+        if a.shape != (n,) or not np.isfinite(a).all():
+            raise LatentError(f"{path}: {name} must be {n} finite numbers, got shape {a.shape}"
+                              f"{'' if a.shape != (n,) else ' with NaN or inf'}")
+    if (scale <= 0).any():
+        raise LatentError(f"{path}: scale must be positive (a standard deviation per parameter)")
+    st.mean, st.scale = np.asarray(mean, np.float64), np.asarray(scale, np.float64)
+    return st
+
+
+def _load_autoencoder(path, act: str) -> LatentSpace:
+    import pickle
+    import zipfile
+
+    from dmptools.training.checkpoint import CheckpointError, load_weights
+
+    if not zipfile.is_zipfile(path):
+        raise LatentError(f"{path} is not a readable autoencoder file (not a torch archive: corrupted, truncated or "
+                          "another kind of file)")
+    try:
+        saved = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as e:
+        raise LatentError(f"{path} holds objects other than tensors and plain data: refused, nothing of it was "
+                          "unpickled") from e
+    except (RuntimeError, EOFError, OSError, zipfile.BadZipFile, ValueError, KeyError, AttributeError) as e:
+        raise LatentError(f"{path} is not a readable autoencoder file (corrupted or truncated?)") from e
+    if not isinstance(saved, dict):
+        raise LatentError(f"{path} is not a dmptools latent-space file")
+    _header(path, saved if "format" in saved or "version" in saved else None, f"ae-{act}")
+    for key in ("state_dict", "mean", "scale"):
+        if not isinstance(saved.get(key), (dict, torch.Tensor)):
+            raise LatentError(f"{path} lacks {key!r}")
+    try:
+        model = load_weights(Autoencoder(activation=act), saved, path, "the 67-15-10-3-10-15-67 autoencoder")
+    except CheckpointError as e:
+        raise LatentError(str(e)) from None
+    n = LAYERS[0]
+    st = _standardiser(path, saved["mean"].double().numpy(), saved["scale"].double().numpy(), n)
+    return LatentSpace(f"ae-{act}", st, model.eval())
+
+
+def _load_pca(path) -> LatentSpace:
+    import zipfile
 
     from sklearn.decomposition import PCA
 
+    from dmptools.fileio import parse_json
+
+    n = LAYERS[0]
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as e:
+        raise LatentError(f"{path} is not a readable PCA file (corrupted or truncated?)") from e
+    doc = None
+    if "manifest" in arrays:
+        m = arrays.pop("manifest")
+        try:
+            doc = parse_json(m.tobytes(), str(path)) if m.dtype == np.uint8 else None
+        except ValueError as e:
+            raise LatentError(f"{path}: its manifest is not readable: {e}") from None
+        if not isinstance(doc, dict):
+            raise LatentError(f"{path}: its manifest is not a JSON object")
+    _header(path, doc, "pca")
+    for key in ("components", "pca_mean", "mean", "scale", "explained_variance"):
+        if key not in arrays:
+            raise LatentError(f"{path} lacks {key!r}")
+        if arrays[key].dtype.kind != "f" or not np.isfinite(arrays[key]).all():
+            raise LatentError(f"{path}: {key} must be finite floating-point numbers")
+    comp = arrays["components"]
+    if comp.ndim != 2 or comp.shape[1] != n or not 1 <= comp.shape[0] <= n:
+        raise LatentError(f"{path}: components must be (k, {n}) with 1 <= k <= {n}, got shape {comp.shape}")
+    k = comp.shape[0]
+    if arrays["pca_mean"].shape != (n,) or arrays["explained_variance"].shape != (k,):
+        raise LatentError(f"{path}: pca_mean must be ({n},) and explained_variance ({k},), got "
+                          f"{arrays['pca_mean'].shape} and {arrays['explained_variance'].shape}")
+    pca = PCA(n_components=k)
+    pca.components_, pca.mean_ = comp, arrays["pca_mean"]
+    pca.explained_variance_, pca.n_components_ = arrays["explained_variance"], k
+    return LatentSpace("pca", _standardiser(path, arrays["mean"], arrays["scale"], n), pca)
+
+
+def load_latent_spaces(folder) -> dict[str, LatentSpace]:
+    """The spaces written by ``throw-rl latent`` (ae-tanh.pt, ae-linear.pt, pca.npz), each
+    validated (format, version, tensors and shapes, finite values): LatentError names the file and
+    the problem."""
+    from pathlib import Path
+
     folder = Path(folder)
-    spaces = {}
-    for act in ("tanh", "linear"):
-        path = folder / f"ae-{act}.pt"
-        if not path.is_file():
-            raise FileNotFoundError(f"no {path.name} in {folder}: run `dmptools throw-rl latent` first")
-        saved = torch.load(path, map_location="cpu", weights_only=True)
-        model = Autoencoder(activation=act)
-        model.load_state_dict(saved["state_dict"])
-        st = Standardiser.__new__(Standardiser)
-        st.mean, st.scale = saved["mean"].numpy(), saved["scale"].numpy()
-        spaces[f"ae-{act}"] = LatentSpace(f"ae-{act}", st, model.eval())
-    path = folder / "pca.npz"
-    if not path.is_file():
-        raise FileNotFoundError(f"no pca.npz in {folder}: run `dmptools throw-rl latent` first")
-    with np.load(path, allow_pickle=False) as z:
-        pca = PCA(n_components=z["components"].shape[0])
-        pca.components_, pca.mean_ = z["components"], z["pca_mean"]
-        pca.explained_variance_ = z["explained_variance"]
-        pca.n_components_ = z["components"].shape[0]
-        st = Standardiser.__new__(Standardiser)
-        st.mean, st.scale = z["mean"], z["scale"]
-    spaces["pca"] = LatentSpace("pca", st, pca)
+    if not folder.is_dir():
+        raise LatentError(f"{folder} is not a folder written by `dmptools throw-rl latent`")
+    for name in FILES:
+        if not (folder / name).is_file():
+            raise LatentError(f"no {name} in {folder}: run `dmptools throw-rl latent` first")
+    spaces = {f"ae-{act}": _load_autoencoder(folder / f"ae-{act}.pt", act) for act in ("tanh", "linear")}
+    spaces["pca"] = _load_pca(folder / "pca.npz")
     return spaces

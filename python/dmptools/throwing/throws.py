@@ -12,20 +12,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dmptools.limits import check_count, check_memory
 from dmptools.throwing.arm import Arm
 from dmptools.throwing.optimal_release import solve_release
 from dmptools.throwing.trajectory import throw_polynomial, throw_timing
 
+THROW_BYTES = 16 << 10  # about what one throw takes while the dataset is made (trajectory, fit, rollout)
 GRID = {"distance": (1.5, 4.5), "height": (0.0, 2.0), "per_metre": 48}  # 3.4.1
 
 
 def target_grid(distance=GRID["distance"], height=GRID["height"], per_metre: int = GRID["per_metre"]) -> np.ndarray:
     """Targets (n, 2) = (distance, height), ``per_metre`` equally spaced points per metre in each
     dimension (3.4.1: 144 x 96 = 13,824 targets), distance varying fastest."""
-    if per_metre < 1:
-        raise ValueError(f"per_metre must be >= 1, got {per_metre}")
+    check_count("per_metre", per_metre, 1000)
     nd = int(round((distance[1] - distance[0]) * per_metre))
     nh = int(round((height[1] - height[0]) * per_metre))
+    check_memory(f"{nd * nh:,} throws", nd * nh * THROW_BYTES)
     d = np.linspace(distance[0], distance[1], max(nd, 1))
     h = np.linspace(height[0], height[1], max(nh, 1))
     dd, hh = np.meshgrid(d, h)

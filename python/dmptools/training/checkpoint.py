@@ -77,6 +77,33 @@ def load_checkpoint(path: str | os.PathLike, expect: dict | None = None) -> dict
     return ckpt
 
 
+def load_weights(model: torch.nn.Module, ckpt: dict, path: str | os.PathLike, name: str | None = None
+                 ) -> torch.nn.Module:
+    """``ckpt["state_dict"]`` into ``model`` after checking it holds exactly the model's tensors,
+    of the model's shapes, all finite: CheckpointError naming the file and what differs instead of
+    a load_state_dict traceback (or a network that answers NaN)."""
+    own, saved = model.state_dict(), ckpt["state_dict"]
+    if not isinstance(saved, dict) or not all(isinstance(v, torch.Tensor) for v in saved.values()):
+        raise CheckpointError(f"{path}: state_dict is not a mapping of names to tensors")
+    missing, extra = sorted(set(own) - set(saved)), sorted(set(saved) - set(own))
+    shapes = [f"{k} {tuple(saved[k].shape)} (the model's is {tuple(v.shape)})" for k, v in own.items()
+              if k in saved and saved[k].shape != v.shape]
+    if missing or extra or shapes:
+        parts = [f"{len(missing)} tensors missing ({', '.join(missing[:3])}{', ...' if len(missing) > 3 else ''})"
+                 if missing else "", f"{len(extra)} unknown ({', '.join(extra[:3])}{', ...' if len(extra) > 3 else ''})"
+                 if extra else "", f"shapes differ: {'; '.join(shapes[:2])}{'; ...' if len(shapes) > 2 else ''}"
+                 if shapes else ""]
+        raise CheckpointError(f"{path} holds the weights of another network than "
+                              f"{name or type(model).__name__}: "
+                              + ", ".join(p for p in parts if p))
+    bad = [k for k, v in saved.items() if v.is_floating_point() and not bool(torch.isfinite(v).all())]
+    if bad:
+        raise CheckpointError(f"{path} holds NaN or inf weights ({', '.join(bad[:3])}{', ...' if len(bad) > 3 else ''})"
+                              ": a diverged training? it answers nothing usable")
+    model.load_state_dict(saved)
+    return model
+
+
 def _short(value) -> str:
     text = repr(value)
     return text if len(text) < 120 else text[:117] + "..."

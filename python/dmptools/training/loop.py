@@ -17,6 +17,7 @@ import math
 import os
 import time
 from collections.abc import Callable
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
@@ -25,8 +26,8 @@ import torch
 import dmptools
 from dmptools import nets
 from dmptools.digits.dataset import load_dataset
-from dmptools.fileio import file_sha256
-from dmptools.training.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from dmptools.fileio import file_sha256, folder_lock
+from dmptools.training.checkpoint import CheckpointError, load_checkpoint, load_weights, save_checkpoint
 from dmptools.training.config import TrainConfig
 from dmptools.training.data import TrainingData
 from dmptools.training.distributed import World, setup, teardown
@@ -102,7 +103,7 @@ class _Loop:
         self.epoch = 0
         if stored is not None and (out / "last.pt").is_file():  # else killed before its first epoch ended
             ckpt = load_checkpoint(out / "last.pt", self.expect)
-            self.model.load_state_dict(ckpt["state_dict"])
+            load_weights(self.model, ckpt, out / "last.pt", f"the {config.model} of the run")
             self.epoch, self.state, self.rows = int(ckpt["epoch"]), dict(ckpt["state"]), list(ckpt["metrics"])
             self._optimizer_state = ckpt["optimizer"]
             done = self.state["finished"] or self.epoch >= config.epochs
@@ -283,11 +284,13 @@ def train(config: TrainConfig | None, out: str | os.PathLike, resume: bool = Fal
     world = setup(device)
     device = torch.device(world.device)
     try:
-        if world.main:
-            check_run_dir(out, resume)
-        loop = _Loop(config, out, resume, world, device, log if (log and world.main) else (lambda _msg: None))
-        summary = loop.run(progress if world.main else None)
-        world.barrier()  # rank 0 has written the run; no process leaves while another still talks
+        with ExitStack() as stack:
+            if world.main:  # one writer per run directory, held to the end
+                check_run_dir(out, resume)
+                stack.enter_context(folder_lock(out, "training", RunError))
+            loop = _Loop(config, out, resume, world, device, log if (log and world.main) else (lambda _msg: None))
+            summary = loop.run(progress if world.main else None)
+            world.barrier()  # rank 0 has written the run; no process leaves while another still talks
         return {**summary, "rank": world.rank}
     except CheckpointError as e:
         raise RunError(str(e)) from e

@@ -11,7 +11,7 @@ import torch
 
 from dmptools import nets
 from dmptools.primitives import ALDMP, DMP, _Spec
-from dmptools.training.checkpoint import load_checkpoint
+from dmptools.training.checkpoint import load_checkpoint, load_weights
 from dmptools.training.config import TrainConfig
 from dmptools.training.rundir import RunError, plain, read_run_config
 
@@ -76,6 +76,6 @@ def load_run(path: str | os.PathLike, which: str = "best") -> Run:
     spec = _Spec.from_dict(m["spec"])
     ckpt = load_checkpoint(path / f"{which}.pt", {"model": m["model"], "head": m["head"],
                                                   "image_size": m["image_size"], "spec": plain(m["spec"])})
-    model = nets.build(m["model"], m["head"], m["image_size"], spec)
-    model.load_state_dict(ckpt["state_dict"])
+    model = load_weights(nets.build(m["model"], m["head"], m["image_size"], spec), ckpt, path / f"{which}.pt",
+                         f"the {m['model']} its run describes")
     return Run(path, model.eval(), spec, config, int(ckpt["epoch"]))

@@ -1,0 +1,190 @@
+"""Bad input to the learning commands, one row per case: the command line, the files it is given,
+the exit code and the message it must print. Every case ends in a clear error (no traceback, no
+exception escaping the command), and the folder the command ran in holds afterwards exactly the
+files it held before: nothing half-written, nothing lost. Gigantic sizes are declared, never
+allocated."""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import re
+import shutil
+import struct
+import subprocess
+import sys
+import zipfile
+import zlib
+from pathlib import Path
+
+import cv2
+import numpy as np
+import numpy.lib.format as npformat
+import pytest
+import torch
+from typer.testing import CliRunner
+
+from dmptools.cli import app
+from dmptools.digits import DigitSettings, generate_digits
+from dmptools.experiments.configs import Latent
+from dmptools.experiments.throwing import latent_experiment
+from dmptools.throwing.dataset import generate_dataset
+from dmptools.training import train
+from dmptools.training.config import TrainConfig
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """A digit dataset, a run trained on it, a throwing dataset and its latent spaces."""
+    root = tmp_path_factory.mktemp("inputs")
+    generate_digits(DigitSettings(n_per_digit=4, seed=2)).save(root / "d.npz")
+    train(TrainConfig(data=str(root / "d.npz"), model="cimednet", epochs=1, threads=1), root / "run")
+    generate_dataset(per_metre=4).save(root / "t.npz")
+    latent_experiment(root / "t.npz", root / "lat", Latent(epochs=2, patience=2))
+    return root
+
+
+def _png_header(width: int, height: int) -> bytes:
+    """A PNG whose header declares width x height (its pixels are never there)."""
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(b"\x00" * 16)) + chunk(b"IEND", b""))
+
+
+def _huge_npz(path: Path) -> None:
+    """An npz whose images.npy header declares a 4 TB array."""
+    with zipfile.ZipFile(path, "w") as z, z.open("images.npy", "w") as f:
+        npformat.write_array_header_1_0(f, {"descr": "<f4", "fortran_order": False, "shape": (10**6, 1000, 1000)})
+
+
+def _edit_weights(path: Path, fn) -> None:
+    ckpt = torch.load(path, weights_only=True)
+    ckpt["state_dict"] = {k: fn(v) for k, v in ckpt["state_dict"].items()}
+    torch.save(ckpt, path)
+
+
+def _grow(v: torch.Tensor) -> torch.Tensor:
+    return torch.zeros(v.shape[0] + 1, *v.shape[1:]) if v.ndim == 2 else v
+
+
+def _setup(case: str, w: Path) -> None:
+    """Makes the damaged files a case reads, inside the working folder ``w``."""
+    if case == "huge-npz":
+        _huge_npz(w / "huge.npz")
+    elif case == "giant-png":
+        (w / "giant.png").write_bytes(_png_header(100_000, 100_000))
+    elif case == "blank-png":
+        cv2.imwrite(str(w / "blank.png"), np.full((60, 60), 255, np.uint8))
+    elif case == "other-arch":
+        _edit_weights(w / "run" / "best.pt", _grow)
+    elif case == "nan-weights":
+        _edit_weights(w / "run" / "best.pt", lambda v: v * float("nan") if v.is_floating_point() else v)
+    elif case == "ae-pickle":
+        (w / "lat" / "ae-tanh.pt").write_bytes(pickle.dumps({"state_dict": 1}))
+    elif case == "ae-shape":
+        _edit_weights(w / "lat" / "ae-tanh.pt", _grow)
+    elif case == "pca-truncated":
+        b = (w / "lat" / "pca.npz").read_bytes()
+        (w / "lat" / "pca.npz").write_bytes(b[: len(b) // 2])
+    elif case == "pca-no-components":
+        with np.load(w / "lat" / "pca.npz") as z:
+            arrays = {k: z[k] for k in z.files if k != "components"}
+        np.savez(w / "lat" / "pca.npz", **arrays)
+    elif case == "latent-v2":
+        with np.load(w / "lat" / "pca.npz") as z:
+            arrays = {k: z[k] for k in z.files}
+        doc = {**json.loads(arrays["manifest"].tobytes()), "version": 2}
+        np.savez(w / "lat" / "pca.npz", **{**arrays, "manifest": np.frombuffer(json.dumps(doc).encode(), np.uint8)})
+
+
+RL = ["throw-rl", "rl", "--data", "t.npz", "--latent", "lat", "--out", "rl-out", "--runs", "1", "--max-rollouts", "2"]
+GPR = ["throw-rl", "gpr", "--latent", "lat", "--out", "gpr-out"]
+# id: (command line, damaged files to make, exit code, message pattern)
+CASES = {
+    "train --out ''": (["train", "--data", "d.npz", "--model", "cimednet", "--out", ""], None, 2, "it is empty"),
+    "gen-data --out ''": (["gen-data", "digits", "--out", "", "--n-per-digit", "1"], None, 2, "it is empty"),
+    "predict --out ''": (["eval", "predict", "x.png", "--run", "run", "--out", ""], None, 2, "it is empty"),
+    "throw-rl --out ''": (["throw-rl", "latent", "--data", "t.npz", "--out", ""], None, 2, "it is empty"),
+    "reproduce --out ''": (["reproduce", "--out", "", "--scale", "test"], None, 2, "it is empty"),
+    "n-per-digit 1e12": (["gen-data", "digits", "--out", "x.npz", "--n-per-digit", str(10**12)], None, 2,
+                         "n_per_digit must be a whole number from 1 to 1,000,000"),
+    "image of 8000 px a side": (["gen-data", "digits", "--out", "x.npz", "--n-per-digit", "100000", "--image-size",
+                                 "8000"], None, 2, r"would take about .* more than the .* of memory available"),
+    "background beyond 8192 px": (["gen-data", "digits", "--out", "x.npz", "--n-per-digit", "1", "--background",
+                                   str(10**7)], None, 2, "background must be a whole number of pixels from 1 to 8,192"),
+    "only-split that keeps nothing": (["gen-data", "digits", "--out", "x.npz", "--n-per-digit", "1", "--only-split",
+                                       "val"], None, 2, "keeps none of the 10 samples"),
+    "throwing grid too large": (["gen-data", "throwing", "--out", "x.npz", "--per-metre", "900"], None, 2,
+                                "4,860,000 throws would take about"),
+    "throwing grid beyond bound": (["gen-data", "throwing", "--out", "x.npz", "--per-metre", str(10**8)], None, 2,
+                                   "per_metre must be a whole number from 1 to 1,000"),
+    "eval --sizes huge": (["eval", "run", "run", "--data", "d.npz", "--sizes", str(10**7)], None, 2,
+                          "sizes must be a whole number of pixels from 16 to 8,192"),
+    "dataset declaring 4 TB": (["eval", "run", "run", "--data", "huge.npz"], "huge-npz", 1, "not a dmptools-digits"),
+    "train on a dataset declaring 4 TB": (["train", "--data", "huge.npz", "--model", "cimednet", "--out", "r"],
+                                          "huge-npz", 1, "not a dmptools-digits"),
+    "PNG declaring 100000 px": (["eval", "predict", "giant.png", "--run", "run", "--out", "p"], "giant-png", 1,
+                                "100000 x 100000 px: dmptools reads images of at most 8192 px"),
+    "blank page": (["eval", "predict", "blank.png", "--run", "run", "--out", "p"], "blank-png", 1, "is blank"),
+    "weights of another network": (["eval", "run", "run", "--data", "d.npz"], "other-arch", 1,
+                                   "holds the weights of another network than the cimednet"),
+    "NaN weights": (["eval", "predict", "x.png", "--run", "run", "--out", "p"], "nan-weights", 1,
+                    "holds NaN or inf weights"),
+    "lr 1e400": (["train", "--data", "d.npz", "--model", "cimednet", "--out", "r", "--lr", "1e400"], None, 2,
+                 "lr must be positive and finite"),
+    "autoencoder file of pickled objects": (GPR, "ae-pickle", 1, "ae-tanh.pt is not a readable autoencoder file"),
+    "autoencoder of another shape": (GPR, "ae-shape", 1, "ae-tanh.pt holds the weights of another network"),
+    "truncated PCA file": (GPR, "pca-truncated", 1, "pca.npz is not a readable PCA file"),
+    "PCA file without components": (GPR, "pca-no-components", 1, "pca.npz lacks 'components'"),
+    "latent space of a newer version": (GPR, "latent-v2", 1, "latent-space format version 2"),
+    "bad autoencoder with two workers": (RL + ["--jobs", "2"], "ae-pickle", 1, "ae-tanh.pt is not a readable"),
+    "digit dataset given to throw-rl rl": (["throw-rl", "rl", "--data", "d.npz", "--latent", "lat", "--out", "o",
+                                            "--runs", "1", "--max-rollouts", "2", "--jobs", "2"], None, 1,
+                                           "holds format 'dmptools-digits', expected 'dmptools-throwing'"),
+}
+
+
+def _listing(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_bad_input_is_refused_clearly_and_loses_nothing(files, tmp_path, monkeypatch, case):
+    args, damage, code, message = CASES[case]
+    for name in ("d.npz", "t.npz"):
+        shutil.copy(files / name, tmp_path / name)
+    for name in ("run", "lat"):
+        shutil.copytree(files / name, tmp_path / name)
+    digit = np.full((60, 60), 255, np.uint8)
+    digit[15:45, 28:32] = 0
+    cv2.imwrite(str(tmp_path / "x.png"), digit)
+    if damage:
+        _setup(damage, tmp_path)
+    before = _listing(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    result = CliRunner().invoke(app, args)
+    assert isinstance(result.exception, SystemExit), f"{case}: {result.exception!r} escaped"
+    assert result.exit_code == code, result.output
+    text = " ".join(result.output.replace("│", " ").split())  # Typer's error box wraps long lines
+    assert re.search(message, text), text
+    assert "Traceback" not in result.output
+    assert _listing(tmp_path) == before, f"{case} changed or left files"
+
+
+def test_an_unexpected_error_is_one_line_unless_debug_asks(tmp_path):
+    """The net under every command: an error no command expected still ends in one line and exit
+    code 1; DMPTOOLS_DEBUG=1 gives the traceback."""
+    code = ("import dmptools.cli as c, typer\n"
+            "@c.app.command('boom')\n"
+            "def boom():\n    raise KeyError('x')\n"
+            "c.main()\n")
+    out = subprocess.run([sys.executable, "-c", code, "boom"], capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode == 1 and "Traceback" not in out.stderr
+    assert out.stderr.strip().splitlines() == ["error: KeyError: 'x' (an unexpected error; DMPTOOLS_DEBUG=1 shows its "
+                                               "traceback)"]
+    out = subprocess.run([sys.executable, "-c", code, "boom"], capture_output=True, text=True, cwd=tmp_path,
+                         env={**os.environ, "DMPTOOLS_DEBUG": "1"})
+    assert out.returncode != 0 and "Traceback" in out.stderr
