@@ -68,6 +68,8 @@ DATASET_CASES = {
     "bad spec": (_manifest_with("dmp_spec", {"kind": "DMP", "alpha_z": -1}), "dmp_spec is invalid: alpha_z"),
     "unknown spec field": (_manifest_with("dmp_spec", {"kind": "DMP", "speed": 2}), "unknown DMP fields"),
     "spec of the other kind": (_manifest_with("aldmp_spec", {"kind": "DMP"}), "describes a DMP, not a ALDMP"),
+    "spec dt other than the sampling": (_manifest_with("dmp_spec", {"kind": "DMP", "dt": 0.02}),
+                                        r"dmp_spec has dt = 0.02, but the trajectories are sampled at dt = 0.01"),
 }
 
 

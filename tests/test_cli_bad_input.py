@@ -54,10 +54,16 @@ def _png_header(width: int, height: int) -> bytes:
             + chunk(b"IDAT", zlib.compress(b"\x00" * 16)) + chunk(b"IEND", b""))
 
 
-def _huge_npz(path: Path) -> None:
-    """An npz whose images.npy header declares a 4 TB array."""
-    with zipfile.ZipFile(path, "w") as z, z.open("images.npy", "w") as f:
-        npformat.write_array_header_1_0(f, {"descr": "<f4", "fortran_order": False, "shape": (10**6, 1000, 1000)})
+def _huge_npz(path: Path, source: Path) -> None:
+    """The dataset ``source`` with an images.npy whose header declares a 4 TB array."""
+    with np.load(source) as src, zipfile.ZipFile(path, "w") as z:
+        for name in src.files:
+            with z.open(f"{name}.npy", "w") as f:
+                if name == "images":
+                    npformat.write_array_header_1_0(f, {"descr": "<f4", "fortran_order": False,
+                                                        "shape": (10**6, 1000, 1000)})
+                else:
+                    npformat.write_array(f, src[name])
 
 
 def _edit_weights(path: Path, fn) -> None:
@@ -73,7 +79,7 @@ def _grow(v: torch.Tensor) -> torch.Tensor:
 def _setup(case: str, w: Path) -> None:
     """Makes the damaged files a case reads, inside the working folder ``w``."""
     if case == "huge-npz":
-        _huge_npz(w / "huge.npz")
+        _huge_npz(w / "huge.npz", w / "d.npz")
     elif case == "giant-png":
         (w / "giant.png").write_bytes(_png_header(100_000, 100_000))
     elif case == "blank-png":
@@ -93,6 +99,10 @@ def _setup(case: str, w: Path) -> None:
         with np.load(w / "lat" / "pca.npz") as z:
             arrays = {k: z[k] for k in z.files if k != "components"}
         np.savez(w / "lat" / "pca.npz", **arrays)
+    elif case == "no-spec":
+        doc = json.loads((w / "run" / "config.json").read_text())
+        del doc["model"]["spec"]
+        (w / "run" / "config.json").write_text(json.dumps(doc))
     elif case == "latent-v2":
         with np.load(w / "lat" / "pca.npz") as z:
             arrays = {k: z[k] for k in z.files}
@@ -123,9 +133,10 @@ CASES = {
                                    "per_metre must be a whole number from 1 to 1,000"),
     "eval --sizes huge": (["eval", "run", "run", "--data", "d.npz", "--sizes", str(10**7)], None, 2,
                           "sizes must be a whole number of pixels from 16 to 8,192"),
-    "dataset declaring 4 TB": (["eval", "run", "run", "--data", "huge.npz"], "huge-npz", 1, "not a dmptools-digits"),
+    "dataset declaring 4 TB": (["eval", "run", "run", "--data", "huge.npz"], "huge-npz", 1,
+                               r"images declares shape \(1000000, 1000, 1000\) \(3.6 TiB\) but holds 0 B"),
     "train on a dataset declaring 4 TB": (["train", "--data", "huge.npz", "--model", "cimednet", "--out", "r"],
-                                          "huge-npz", 1, "not a dmptools-digits"),
+                                          "huge-npz", 1, "images declares shape"),
     "PNG declaring 100000 px": (["eval", "predict", "giant.png", "--run", "run", "--out", "p"], "giant-png", 1,
                                 "100000 x 100000 px: dmptools reads images of at most 8192 px"),
     "blank page": (["eval", "predict", "blank.png", "--run", "run", "--out", "p"], "blank-png", 1, "is blank"),
@@ -133,6 +144,10 @@ CASES = {
                                    "holds the weights of another network than the cimednet"),
     "NaN weights": (["eval", "predict", "x.png", "--run", "run", "--out", "p"], "nan-weights", 1,
                     "holds NaN or inf weights"),
+    "predict --duration 1e9": (["eval", "predict", "x.png", "--run", "run", "--out", "p", "--duration", "1e9"], None,
+                               1, "--duration must be positive and at most 60 s"),
+    "run config without its spec": (["eval", "run", "run", "--data", "d.npz"], "no-spec", 1,
+                                    "config.json: model lacks 'spec'"),
     "lr 1e400": (["train", "--data", "d.npz", "--model", "cimednet", "--out", "r", "--lr", "1e400"], None, 2,
                  "lr must be positive and finite"),
     "autoencoder file of pickled objects": (GPR, "ae-pickle", 1, "ae-tanh.pt is not a readable autoencoder file"),

@@ -116,3 +116,13 @@ def test_resample_keeps_endpoints_and_spacing():
     with pytest.raises(ValueError, match="step"):
         resample_arc_length(path, 0.0)
     assert resample_arc_length(np.zeros((3, 2))).shape == (2, 2)  # a dot: two copies of the point
+
+
+def test_a_path_that_flies_off_the_page_is_resampled_at_bounded_memory():
+    """A prediction 1e12 px long would need 5e12 points at 0.2 px: it gets MAX_POINTS, with the
+    endpoints kept, instead of a MemoryError."""
+    from dmptools.evaluation.distance import MAX_POINTS, resample_arc_length
+
+    p = resample_arc_length(np.array([[0.0, 0.0], [1e12, 0.0]]))
+    assert p.shape == (MAX_POINTS, 2) and p[0, 0] == 0 and p[-1, 0] == 1e12
+    assert resample_arc_length(np.array([[0.0, 0.0], [2.0, 0.0]])).shape == (11, 2)  # 0.2 px steps as before

@@ -50,7 +50,7 @@ def test_a_negative_seed_is_a_clear_error(tmp_path, command):
 @pytest.mark.parametrize("make, message", [
     (lambda d: d / "sub", "is a directory"),
     (lambda d: d / "link.npz", "is a symlink"),
-    (lambda d: "", "is a directory"),  # an empty --out is the current folder
+    (lambda d: "", "it is empty"),  # an empty --out names nothing (Typer would make it the current folder)
     (lambda d: d / "ro" / "x.npz", "not writable"),
 ])
 def test_bad_destinations_are_refused_before_the_work(tmp_path, make, message):

@@ -114,3 +114,19 @@ def test_bad_constants_get_messages_that_name_them(kwargs, message):
             continue
         with pytest.raises(ValueError, match=re.escape(message)):
             spec(**kwargs)
+
+
+def test_parameter_losses_refuse_nan_and_empty_batches():
+    """A NaN in would be a NaN loss out, found only epochs later: an error naming the entry."""
+    spec = DMP()
+    p = torch.zeros(3, spec.n_params, dtype=torch.float64)
+    bad = p.clone()
+    bad[1, 4] = float("nan")
+    loss = ops.DMPParameterLoss(spec)
+    with pytest.raises(ValueError, match=r"params\[1, 4\] = nan"):
+        loss(bad, p)
+    with pytest.raises(ValueError, match=r"target_params\[1, 4\] = nan"):
+        loss(p, bad)
+    with pytest.raises(ValueError, match="empty batch"):
+        loss(p[:0], p[:0])
+    assert loss(p, p + 1).item() == pytest.approx(0.5 * spec.n_params)

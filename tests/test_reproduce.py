@@ -106,6 +106,44 @@ def test_a_killed_run_restarts_and_completes_with_the_same_report(finished, tmp_
     assert (out / "report.md").read_text() == md
 
 
+def _children(pid: int) -> list[int]:
+    try:
+        return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except OSError:
+        return []
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return "\tZ" not in Path(f"/proc/{pid}/status").read_text().split("State:")[1][:4]
+    except (OSError, IndexError):
+        return False
+
+
+def test_sigterm_stops_the_workers_and_a_restart_gives_the_same_report(finished, tmp_path):
+    """SIGTERM while steps run: the command exits (128 + 15) without waiting for them, none of
+    its workers survives it, and the restarted run completes with the same report and no
+    temporary file anywhere."""
+    _, md, _, _ = finished
+    out = tmp_path / "terminated"
+    env = {**os.environ, "PYTHONPATH": str(Path(dmptools.__file__).parents[1])}
+    log = tmp_path / "child.log"
+    with open(log, "w") as f:
+        proc = subprocess.Popen([sys.executable, "-m", "dmptools", "reproduce", "--scale", "test", "--out", str(out)],
+                                env=env, stdout=f, stderr=subprocess.STDOUT)
+    marker = out / "steps" / "smnist" / "step.json"
+    deadline = time.time() + 120
+    while not marker.exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    assert marker.exists(), f"the first step never finished: {log.read_text()[-2000:]}"
+    workers = _children(proc.pid)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=120) == 128 + signal.SIGTERM, log.read_text()[-2000:]
+    assert workers and not any(_alive(w) for w in workers)
+    assert reproduce(out, "test", amnist=None).read_text() == md
+    assert not [p for p in out.rglob("*.tmp")]
+
+
 @pytest.mark.parametrize("args, message", [
     (["--only", "table-9"], "unknown experiment(s) table-9"),
     (["--scale", "huge"], "unknown scale 'huge'"),

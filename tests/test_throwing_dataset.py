@@ -86,3 +86,28 @@ def test_cli(tmp_path):
     assert res.exit_code == 0, res.output
     assert "executable throws" in res.output and (tmp_path / "t.png").stat().st_size > 0
     assert len(load_dataset(tmp_path / "t.npz")) > 0
+
+
+@pytest.mark.parametrize("arm, message", [
+    ("strong", "the arm must be a JSON object"),
+    ({"colour": "red"}, "unknown fields colour"),
+    ({"links": [0.45, float("nan"), 0.15]}, "links must be three finite numbers"),
+    ({"shoulder_height": "high"}, "shoulder_height must be a finite number"),
+    ({"qd_max": [1.0, 2.0]}, "qd_max must be three finite numbers"),
+])
+def test_a_manifest_with_a_bad_arm_does_not_load(data, tmp_path, arm, message):
+    """The arm a throwing dataset records is checked when it loads (not when a simulator is built
+    from it, deep inside a worker)."""
+    import json
+
+    from dmptools.fileio import write_npz_atomic
+
+    path = data.save(tmp_path / "t.npz")
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    manifest = json.loads(arrays["manifest"].tobytes())
+    manifest["arm"] = arm if isinstance(arm, str) else {**manifest["arm"], **arm}
+    arrays["manifest"] = np.frombuffer(json.dumps(manifest).encode(), np.uint8)
+    write_npz_atomic(tmp_path / "bad.npz", arrays)
+    with pytest.raises(DatasetError, match=message):
+        load_dataset(tmp_path / "bad.npz")

@@ -227,12 +227,38 @@ def read_npz(path: str | os.PathLike, fmt: str, version: int, required, optional
             missing = set(required) - names
             if missing:
                 raise error(f"{path} lacks arrays {sorted(missing)}")
-            arrays = {name: z[name] for name in (*required, *optional) if name in names}
+            wanted = [name for name in (*required, *optional) if name in names]
+            _check_declared_sizes(path, wanted, error)
+            arrays = {name: z[name] for name in wanted}
     except error:
         raise
     except (zipfile.BadZipFile, zlib.error, OSError, ValueError, KeyError, EOFError, json.JSONDecodeError) as e:
         raise error(f"{path} is not a readable {fmt} {kind}: {e}") from e
     return arrays, manifest
+
+
+def _check_declared_sizes(path: Path, names, error: type[Exception]) -> None:
+    """Every array's size as its .npy header declares it, checked before it is read: more bytes
+    than its zip member holds (a damaged or hostile header) or, all together, more than the memory
+    available is ``error``, never an attempt to allocate terabytes."""
+    from dmptools.limits import available_memory, human_bytes
+
+    total = 0
+    with zipfile.ZipFile(path) as zf:
+        for name in names:
+            info = zf.getinfo(f"{name}.npy")
+            with zf.open(info) as f:
+                major, _ = np.lib.format.read_magic(f)
+                read = np.lib.format.read_array_header_1_0 if major == 1 else np.lib.format.read_array_header_2_0
+                shape, _, dtype = read(f)
+                nbytes = int(np.prod(shape, dtype=object)) * dtype.itemsize
+                if f.tell() + nbytes > info.file_size:
+                    raise error(f"{path}: {name} declares shape {tuple(shape)} ({human_bytes(nbytes)}) but holds "
+                                f"{human_bytes(max(0, info.file_size - f.tell()))}: the file is damaged")
+            total += nbytes
+    if total > available_memory():
+        raise error(f"{path}: its arrays would take {human_bytes(total)}, more than the "
+                    f"{human_bytes(available_memory())} of memory available")
 
 
 @contextmanager

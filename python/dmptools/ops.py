@@ -61,11 +61,11 @@ def _check_params(params: torch.Tensor, n_params: int) -> None:
         raise TypeError(f"params must be a floating-point tensor, got {params.dtype}")
 
 
-def _check_values_torch(params: torch.Tensor, tau_index: int | None = None) -> None:
+def _check_values_torch(params: torch.Tensor, tau_index: int | None = None, name: str = "params") -> None:
     """Value checks for the pure-torch path (the C++ core does its own)."""
     if not torch.isfinite(params).all():
         bad = (~torch.isfinite(params)).nonzero()[0].tolist()
-        raise ValueError(f"params[{bad[0]}, {bad[1]}] = {params[bad[0], bad[1]].item()}: values must be finite")
+        raise ValueError(f"{name}[{bad[0]}, {bad[1]}] = {params[bad[0], bad[1]].item()}: values must be finite")
     if tau_index is not None and not (params[:, tau_index] > 0).all():
         b = int((params[:, tau_index] <= 0).nonzero()[0])
         raise ValueError(f"tau must be positive, got params[{b}, {tau_index}] = {params[b, tau_index].item()}")
@@ -415,6 +415,10 @@ class _ParameterLoss(nn.Module):
 
     def forward(self, params: torch.Tensor, target_params: torch.Tensor) -> torch.Tensor:
         _check_params(params, self.spec.n_params)
+        _check_params(target_params, self.spec.n_params)
+        with torch.no_grad():  # a NaN in, a NaN loss out would go unnoticed: an error instead
+            _check_values_torch(params)
+            _check_values_torch(target_params, name="target_params")
         return parameter_loss(params, target_params, self.reduction)
 
 

@@ -120,6 +120,10 @@ class DigitDataset:
         _expect(isinstance(dt, (int, float)) and not isinstance(dt, bool) and np.isfinite(dt) and dt > 0,
                 f"the manifest's dt must be a positive number, got {dt!r}")
         dmp, aldmp = (_spec(self.manifest, key, cls) for key, cls in (("dmp_spec", DMP), ("aldmp_spec", ALDMP)))
+        # the trajectories are sampled at the manifest's dt: a DMP spec of another step would
+        # integrate (and score) them at the wrong time scale
+        _expect(abs(dmp.dt - dt) <= 1e-9 * dt, f"dmp_spec has dt = {dmp.dt}, but the trajectories are sampled at "
+                f"dt = {dt} (the manifest's)")
         for name in self.ARRAYS:
             a = getattr(self, name)
             kind = "iu" if name in ("labels", "split", "traj_offsets", "path_offsets") else "f"

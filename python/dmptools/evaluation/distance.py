@@ -23,14 +23,19 @@ from dmptools.parallel import check_parallel
 NORMS = {"none": 0, "lengths": 1, "path": 2}
 
 
+MAX_POINTS = 20_000  # points of a resampled path: 4,000 px at 0.2 px, 25 times a digit's 40 px page across
+
+
 def resample_arc_length(path, step: float = 0.2) -> np.ndarray:
     """``path`` (n, d) resampled at equidistant arc-length steps of about ``step`` (the exact step
-    is L / round(L / step), so both endpoints are kept). Repeated points are ignored."""
+    is L / round(L / step), so both endpoints are kept). Repeated points are ignored. A path longer
+    than MAX_POINTS steps (a prediction that flies off the page) gets MAX_POINTS points, coarser
+    steps: its DTW error is huge either way, and the memory stays bounded."""
     p = _points(path, "path")
     if not (np.isfinite(step) and step > 0):
         raise ValueError(f"step must be positive and finite, got {step}")
     length = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
-    n = max(2, int(round(length / step)) + 1)
+    n = max(2, min(MAX_POINTS, int(round(length / step)) + 1)) if np.isfinite(length) else MAX_POINTS
     return uniform_path(p, n)
 
 

@@ -80,7 +80,13 @@ def predicted_paths(run: Run, params: np.ndarray) -> list[np.ndarray]:
         return list(run.spec.rollout(params, np.linspace(0.0, 1.0, ALDMP_POINTS)))
     n = rollout_samples(run.spec, params)
     out: list[np.ndarray] = [np.zeros((0, 2))] * len(n)
-    order = np.argsort(n, kind="stable")  # similar lengths together: no chunk integrates far past its samples
+    # a tau below the Euler stability limit diverges past its own samples: such a DMP is rolled
+    # out alone, over its own samples only (the same values as in a chunk, which cuts them there)
+    fast = np.flatnonzero(~(params[:, run.spec.tau_index] > run.spec.alpha_z * run.spec.dt / 4))
+    for j in fast:
+        out[j] = run.spec.rollout(params[j : j + 1], int(n[j]))[0]
+    order = np.setdiff1d(np.argsort(n, kind="stable"), fast, assume_unique=True)
+    order = order[np.argsort(n[order], kind="stable")]  # similar lengths together: no chunk integrates far past
     for chunk in np.array_split(order, max(1, len(order) // 256)):
         if len(chunk) == 0:
             continue

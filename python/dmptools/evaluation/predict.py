@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from dmptools.evaluation import figures
-from dmptools.evaluation.evaluate import EvaluationError, rollout_samples
+from dmptools.evaluation.evaluate import MAX_ROLLOUT_S, EvaluationError, rollout_samples
 from dmptools.evaluation.images import find_sheet, network_input, read_grey
 from dmptools.fileio import atomic_file
 from dmptools.primitives import DMP
@@ -54,8 +54,8 @@ def predict_images(run_dir: str | os.PathLike, images: Sequence[str | os.PathLik
     ``<stem>.png`` into ``out``. Every image is read and checked before anything is written."""
     if not images:
         raise EvaluationError("no image files given")
-    if not (np.isfinite(duration) and duration > 0):
-        raise EvaluationError(f"--duration must be positive, got {duration}")
+    if not (np.isfinite(duration) and 0 < duration <= MAX_ROLLOUT_S):
+        raise EvaluationError(f"--duration must be positive and at most {MAX_ROLLOUT_S:g} s, got {duration}")
     run = load_run(run_dir)
     size = run.model.image_size
     inputs = []

@@ -15,6 +15,7 @@ q_1 + q_2 + q_3 = 3 pi / 4 (135 deg, 3.26): the hand cocked back and down, the s
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -43,12 +44,34 @@ class Arm:
     holder_up: float = 3 * math.pi / 4  # sum of the joint angles with the holder's opening up
 
     def __post_init__(self):
+        def number(v) -> bool:
+            return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+        for name in ("shoulder_height", "holder_up"):
+            if not number(getattr(self, name)):
+                raise ValueError(f"{name} must be a finite number, got {getattr(self, name)!r}")
+        for name in ("links", "q_min", "q_max", "qd_max"):
+            v = getattr(self, name)
+            if not isinstance(v, (tuple, list)) or len(v) != 3 or not all(number(x) for x in v):
+                raise ValueError(f"{name} must be three finite numbers (S2, E1, W1), got {v!r}")
         if len(self.links) != 3 or min(self.links) <= 0:
             raise ValueError(f"links must be three positive lengths, got {self.links}")
         if any(lo >= hi for lo, hi in zip(self.q_min, self.q_max)):
             raise ValueError("every q_min must be below its q_max")
         if min(self.qd_max) <= 0:
             raise ValueError(f"qd_max must be positive, got {self.qd_max}")
+
+    @staticmethod
+    def from_dict(d) -> "Arm":
+        """The arm a dataset's manifest records (every field, lists for the triples), checked."""
+        names = [f.name for f in dataclasses.fields(Arm)]
+        if not isinstance(d, dict):
+            raise ValueError(f"the arm must be a JSON object of {', '.join(names)}, got {type(d).__name__}")
+        unknown, missing = sorted(set(d) - set(names)), [n for n in names if n not in d]
+        if unknown or missing:
+            raise ValueError(f"the arm has {'unknown fields ' + ', '.join(unknown) if unknown else ''}"
+                             f"{'; ' if unknown and missing else ''}{'no ' + ', '.join(missing) if missing else ''}")
+        return Arm(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
 
     @property
     def reach(self) -> float:

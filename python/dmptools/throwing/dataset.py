@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -74,7 +75,7 @@ class ThrowingDataset:
 
     @property
     def arm(self) -> Arm:
-        return Arm(**{k: tuple(v) if isinstance(v, list) else v for k, v in self.manifest["arm"].items()})
+        return Arm.from_dict(self.manifest["arm"])
 
     @property
     def trajectories(self) -> list[np.ndarray]:
@@ -89,8 +90,16 @@ class ThrowingDataset:
 
         expect(isinstance(self.manifest, dict) and "dmp_spec" in self.manifest and "arm" in self.manifest,
                "the manifest lacks the DMP spec or the arm")
+        try:
+            self.arm
+        except ValueError as e:
+            raise DatasetError(f"the manifest's arm is invalid: {e}") from None
         n = len(self.targets)
-        P = DMP.from_dict(self.manifest["dmp_spec"]).n_params
+        spec, dt = DMP.from_dict(self.manifest["dmp_spec"]), self.manifest.get("dt")
+        expect(isinstance(dt, (int, float)) and not isinstance(dt, bool) and math.isfinite(dt) and dt > 0
+               and abs(spec.dt - dt) <= 1e-9 * dt, f"the manifest's dt ({dt!r}) must be positive and that of its "
+               f"dmp_spec ({spec.dt}): the throws are sampled at it")
+        P = spec.n_params
         shapes = {"targets": (n, 2), "split": (n,), "dmp_params": (n, P), "dmp_error": (n,), "q_release": (n, 3),
                   "qd_release": (n, 3), "t_release": (n,), "t_end": (n,), "alpha": (n,), "traj_offsets": (n + 1,)}
         for name, shape in shapes.items():

@@ -6,10 +6,12 @@ import dataclasses
 from dataclasses import dataclass
 
 from dmptools.nets import NAMES
+from dmptools.limits import check_count
 from dmptools.parallel import check_parallel
 
 LOSSES = {"dmp": ("parameter", "trajectory"), "aldmp": ("parameter", "path")}
 TARGET_FRAMES = ("digit", "image")
+MAX_COUNT = 1_000_000  # epochs, batch size, patience: beyond any run, refused rather than started
 
 
 @dataclass(frozen=True)
@@ -48,14 +50,16 @@ class TrainConfig:
         if self.loss not in LOSSES[self.head]:
             raise ValueError(f"loss {self.loss!r} does not go with the {self.head} head; choose "
                              f"{' or '.join(LOSSES[self.head])}")
-        for name in ("epochs", "batch_size", "reset_every", "patience"):
-            if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
-                raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)!r}")
-        if not 0 <= self.pretrain_epochs <= self.epochs:
+        for name in ("epochs", "batch_size", "reset_every", "patience", "classifier_epochs"):
+            check_count(name, getattr(self, name), MAX_COUNT)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be a whole number >= 0, got {self.seed!r}")
+        if (isinstance(self.pretrain_epochs, bool) or not isinstance(self.pretrain_epochs, int)
+                or not 0 <= self.pretrain_epochs <= self.epochs):
             raise ValueError(f"pretrain_epochs must be in 0..epochs ({self.epochs}), got {self.pretrain_epochs}")
         if self.pretrain_epochs and self.loss == "parameter":
             raise ValueError("pretraining with the parameter loss needs --loss trajectory or path to follow it")
-        if not (self.lr > 0 and self.lr < float("inf")):
+        if isinstance(self.lr, bool) or not isinstance(self.lr, (int, float)) or not 0 < self.lr < float("inf"):
             raise ValueError(f"lr must be positive and finite, got {self.lr}")
         if self.conv_init not in ("random", "classifier"):
             raise ValueError(f"conv_init must be 'random' or 'classifier', got {self.conv_init!r}")
@@ -63,7 +67,8 @@ class TrainConfig:
             raise ValueError("imednet has no convolutional layers to initialise or freeze")
         if self.freeze_conv and self.conv_init != "classifier":
             raise ValueError("--freeze-conv keeps pretrained convolutions: use it with --conv-init classifier")
-        if not self.max_fit_error > 0:
+        if isinstance(self.max_fit_error, bool) or not isinstance(self.max_fit_error, (int, float)) \
+                or not self.max_fit_error > 0:
             raise ValueError(f"max_fit_error must be positive, got {self.max_fit_error}")
         if self.parameter_space not in ("standardised", "raw"):
             raise ValueError(f"parameter_space must be 'standardised' or 'raw', got {self.parameter_space!r}")
@@ -72,8 +77,6 @@ class TrainConfig:
         if self.device not in ("auto", "cpu", "cuda") and not self.device.startswith("cuda:"):
             raise ValueError(f"device must be auto, cpu or cuda[:N], got {self.device!r}")
         check_parallel("threads", self.threads, zero_ok=True)
-        if self.classifier_epochs < 1:
-            raise ValueError(f"classifier_epochs must be >= 1, got {self.classifier_epochs}")
 
     def phase_loss(self, epoch: int) -> str:
         """The loss of epoch ``epoch`` (counted from 1): parameter while pretraining, then ``loss``."""

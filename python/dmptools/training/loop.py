@@ -283,11 +283,14 @@ def train(config: TrainConfig | None, out: str | os.PathLike, resume: bool = Fal
     device = pick_device(config.device if config is not None else "auto")
     world = setup(device)
     device = torch.device(world.device)
+    existed = out.exists()
     try:
         with ExitStack() as stack:
             if world.main:  # one writer per run directory, held to the end
                 check_run_dir(out, resume)
                 stack.enter_context(folder_lock(out, "training", RunError))
+                if not existed:  # a run refused before its first file leaves no folder behind
+                    stack.callback(_remove_if_unused, out)
             loop = _Loop(config, out, resume, world, device, log if (log and world.main) else (lambda _msg: None))
             summary = loop.run(progress if world.main else None)
             world.barrier()  # rank 0 has written the run; no process leaves while another still talks
@@ -296,3 +299,13 @@ def train(config: TrainConfig | None, out: str | os.PathLike, resume: bool = Fal
         raise RunError(str(e)) from e
     finally:
         teardown(world)
+
+
+def _remove_if_unused(out: Path) -> None:
+    """The run directory this call created, when it holds nothing but the lock file."""
+    try:
+        if [p.name for p in out.iterdir()] == [".lock"]:
+            (out / ".lock").unlink()
+            out.rmdir()
+    except OSError:
+        pass

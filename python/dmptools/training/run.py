@@ -73,7 +73,10 @@ def load_run(path: str | os.PathLike, which: str = "best") -> Run:
         raise RunError(f"{path} is not a training run (no config.json)")
     config = read_run_config(path)
     m = config["model"]
-    spec = _Spec.from_dict(m["spec"])
+    try:
+        spec = _Spec.from_dict(m["spec"])
+    except (ValueError, TypeError) as e:
+        raise RunError(f"{path / 'config.json'}: model.spec is invalid: {e}") from None
     ckpt = load_checkpoint(path / f"{which}.pt", {"model": m["model"], "head": m["head"],
                                                   "image_size": m["image_size"], "spec": plain(m["spec"])})
     model = load_weights(nets.build(m["model"], m["head"], m["image_size"], spec), ckpt, path / f"{which}.pt",

@@ -64,4 +64,14 @@ def read_run_config(run: Path) -> dict:
     for key in ("options", "dataset", "model"):
         if not isinstance(doc.get(key), dict):
             raise RunError(f"{path} lacks {key!r}")
+    m = doc["model"]
+    for key, ok, what in (("model", lambda v: isinstance(v, str), "a network name"),
+                          ("head", lambda v: v in ("dmp", "aldmp"), "'dmp' or 'aldmp'"),
+                          ("image_size", lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 16,
+                           "a whole number of pixels >= 16"),
+                          ("spec", lambda v: isinstance(v, dict), "a primitive spec (a JSON object)")):
+        if key not in m:
+            raise RunError(f"{path}: model lacks {key!r}")
+        if not ok(m[key]):
+            raise RunError(f"{path}: model.{key} must be {what}, got {str(m[key])[:80]!r}")
     return doc
