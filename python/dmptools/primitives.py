@@ -261,8 +261,8 @@ class DMP(_Spec):
         if not np.isfinite(y).all():  # explicit Euler past its stability limit: an error, not inf
             b = int(np.flatnonzero(~np.isfinite(y).all(axis=(1, 2)))[0])
             raise ValueError(f"the rollout of params[{b}] diverged over {n_steps} samples: tau = "
-                             f"{p[b, self.tau_index]:.3g} s, and explicit Euler is stable only for tau > alpha_z dt / 4 "
-                             f"= {self.alpha_z * self.dt / 4:.3g} s; integrate fewer samples or give a larger tau")
+                             f"{p[b, self.tau_index]:.3g} s, and explicit Euler is stable only for tau > alpha_z dt "
+                             f"/ 4 = {self.alpha_z * self.dt / 4:.3g} s; integrate fewer samples or give a larger tau")
         if single:
             out = tuple(o[0] for o in out) if derivatives else out[0]
         return out

@@ -91,7 +91,7 @@ class ThrowingDataset:
         expect(isinstance(self.manifest, dict) and "dmp_spec" in self.manifest and "arm" in self.manifest,
                "the manifest lacks the DMP spec or the arm")
         try:
-            self.arm
+            Arm.from_dict(self.manifest["arm"])
         except ValueError as e:
             raise DatasetError(f"the manifest's arm is invalid: {e}") from None
         n = len(self.targets)
