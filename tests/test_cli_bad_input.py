@@ -203,3 +203,23 @@ def test_an_unexpected_error_is_one_line_unless_debug_asks(tmp_path):
     out = subprocess.run([sys.executable, "-c", code, "boom"], capture_output=True, text=True, cwd=tmp_path,
                          env={**os.environ, "DMPTOOLS_DEBUG": "1"})
     assert out.returncode != 0 and "Traceback" in out.stderr
+
+
+def test_a_full_disk_when_the_preview_is_written_is_one_line_and_keeps_the_old_preview(tmp_path, monkeypatch):
+    """ENOSPC while the preview is written (after the dataset): one line naming the file, exit 1,
+    the dataset written and the preview that was there kept."""
+    import errno
+
+    import dmptools.digits.preview as preview
+
+    def full(data, path):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    (tmp_path / "p.png").write_bytes(b"old preview")
+    monkeypatch.setattr(preview, "write_preview", full)
+    r = CliRunner().invoke(app, ["gen-data", "digits", "--n-per-digit", "1", "--out", str(tmp_path / "x.npz"),
+                                 "--preview", str(tmp_path / "p.png")])
+    assert r.exit_code == 1 and isinstance(r.exception, SystemExit)
+    assert f"cannot write {tmp_path / 'p.png'}: No space left on device (the dataset was written)" in r.output
+    assert "Traceback" not in r.output
+    assert (tmp_path / "x.npz").is_file() and (tmp_path / "p.png").read_bytes() == b"old preview"
