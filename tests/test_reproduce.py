@@ -82,12 +82,10 @@ def test_a_second_run_does_no_work_and_gives_the_same_report(finished):
     assert (out / "report.md").read_text() == md
 
 
-def test_a_killed_run_restarts_and_completes_with_the_same_report(finished, tmp_path):
-    _, md, _, n_steps = finished
-    out = tmp_path / "killed"
-    # the child imports the dmptools this test imports (installed, or the source tree with its extension)
+def _started(out: Path, log: Path) -> tuple[subprocess.Popen, Path]:
+    """`dmptools reproduce --scale test --out OUT` in a child process, once its first step is done.
+    The child imports the dmptools this test imports (installed, or the source tree with its extension)."""
     env = {**os.environ, "PYTHONPATH": str(Path(dmptools.__file__).parents[1])}
-    log = tmp_path / "child.log"
     with open(log, "w") as f:
         proc = subprocess.Popen([sys.executable, "-m", "dmptools", "reproduce", "--scale", "test", "--out", str(out)],
                                 env=env, stdout=f, stderr=subprocess.STDOUT)
@@ -96,6 +94,13 @@ def test_a_killed_run_restarts_and_completes_with_the_same_report(finished, tmp_
     while not marker.exists() and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
     assert marker.exists(), f"the first step never finished: {log.read_text()[-2000:]}"
+    return proc, log
+
+
+def test_a_killed_run_restarts_and_completes_with_the_same_report(finished, tmp_path):
+    _, md, _, n_steps = finished
+    out = tmp_path / "killed"
+    proc, _ = _started(out, tmp_path / "child.log")
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not (out / "report.md").exists()
@@ -126,16 +131,7 @@ def test_sigterm_stops_the_workers_and_a_restart_gives_the_same_report(finished,
     temporary file anywhere."""
     _, md, _, _ = finished
     out = tmp_path / "terminated"
-    env = {**os.environ, "PYTHONPATH": str(Path(dmptools.__file__).parents[1])}
-    log = tmp_path / "child.log"
-    with open(log, "w") as f:
-        proc = subprocess.Popen([sys.executable, "-m", "dmptools", "reproduce", "--scale", "test", "--out", str(out)],
-                                env=env, stdout=f, stderr=subprocess.STDOUT)
-    marker = out / "steps" / "smnist" / "step.json"
-    deadline = time.time() + 120
-    while not marker.exists() and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.05)
-    assert marker.exists(), f"the first step never finished: {log.read_text()[-2000:]}"
+    proc, log = _started(out, tmp_path / "child.log")
     workers = _children(proc.pid)
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=120) == 128 + signal.SIGTERM, log.read_text()[-2000:]

@@ -193,21 +193,9 @@ def _standardiser(path, mean, scale, n: int) -> Standardiser:
 
 
 def _load_autoencoder(path, act: str) -> LatentSpace:
-    import pickle
-    import zipfile
+    from dmptools.training.checkpoint import CheckpointError, load_tensors, load_weights
 
-    from dmptools.training.checkpoint import CheckpointError, load_weights
-
-    if not zipfile.is_zipfile(path):
-        raise LatentError(f"{path} is not a readable autoencoder file (not a torch archive: corrupted, truncated or "
-                          "another kind of file)")
-    try:
-        saved = torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as e:
-        raise LatentError(f"{path} holds objects other than tensors and plain data: refused, nothing of it was "
-                          "unpickled") from e
-    except (RuntimeError, EOFError, OSError, zipfile.BadZipFile, ValueError, KeyError, AttributeError) as e:
-        raise LatentError(f"{path} is not a readable autoencoder file (corrupted or truncated?)") from e
+    saved = load_tensors(path, "autoencoder file", LatentError)
     if not isinstance(saved, dict):
         raise LatentError(f"{path} is not a dmptools latent-space file")
     _header(path, saved if "format" in saved or "version" in saved else None, f"ae-{act}")

@@ -46,23 +46,29 @@ def save_checkpoint(path: str | os.PathLike, content: dict) -> Path:
     return path
 
 
+def load_tensors(path: Path, what: str, error: type[Exception]):
+    """What a file written by torch.save holds, read without unpickling anything but tensors and
+    plain data (weights_only); ``error`` naming the file for anything else."""
+    if not zipfile.is_zipfile(path):  # torch.save writes a zip archive
+        raise error(f"{path} is not a readable {what} (not a torch archive: corrupted, truncated or another kind "
+                    "of file)")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as e:
+        raise error(f"{path} holds objects other than tensors and plain data: refused, nothing of it was "
+                    "unpickled") from e
+    except (RuntimeError, EOFError, OSError, zipfile.BadZipFile, ValueError, KeyError, AttributeError) as e:
+        raise error(f"{path} is not a readable {what} (corrupted or truncated?): "
+                    f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from e
+
+
 def load_checkpoint(path: str | os.PathLike, expect: dict | None = None) -> dict:
     """Reads and validates a checkpoint; ``expect`` maps keys (model, head, image_size, spec) to
     the values they must have. Raises CheckpointError naming the file and the problem."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"no checkpoint at {path}")
-    if not zipfile.is_zipfile(path):  # torch.save writes a zip archive
-        raise CheckpointError(f"{path} is not a readable checkpoint (not a torch archive: corrupted, truncated "
-                              "or another kind of file)")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as e:
-        raise CheckpointError(f"{path} holds objects other than tensors and plain data: refused, nothing of it "
-                              "was unpickled") from e
-    except (RuntimeError, EOFError, OSError, zipfile.BadZipFile, ValueError, KeyError, AttributeError) as e:
-        raise CheckpointError(f"{path} is not a readable checkpoint (corrupted or truncated?): "
-                              f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from e
+    ckpt = load_tensors(path, "checkpoint", CheckpointError)
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         raise CheckpointError(f"{path} is not a dmptools checkpoint")
     if ckpt.get("version") != VERSION:
