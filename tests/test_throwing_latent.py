@@ -184,6 +184,13 @@ def test_a_worker_setup_error_reaches_the_caller_as_itself(tmp_path):
     futures = [pool.submit(time.sleep, 600) for _ in range(3)]
     while not any(f.running() for f in futures):
         time.sleep(0.05)
-    processes = list(pool._processes.values())
+    pids = [p.pid for p in pool._processes.values()]
     stop_workers(pool)
-    assert processes and not any(p.is_alive() for p in processes)
+
+    def alive(pid: int) -> bool:  # from /proc: Process.is_alive() races with the pool's own reaping
+        try:
+            return open(f"/proc/{pid}/stat").read().split()[2] != "Z"
+        except OSError:
+            return False
+
+    assert pids and not any(alive(pid) for pid in pids)

@@ -33,4 +33,7 @@ def stop_workers(pool) -> None:
         if p.is_alive():
             p.terminate()
     for p in processes:
-        p.join(timeout=10)
+        p.join(timeout=5)
+        if p.is_alive():  # still there (or reaped by the pool's thread meanwhile: then a no-op)
+            p.kill()
+            p.join(timeout=5)
