@@ -111,3 +111,35 @@ def test_a_manifest_with_a_bad_arm_does_not_load(data, tmp_path, arm, message):
     write_npz_atomic(tmp_path / "bad.npz", arrays)
     with pytest.raises(DatasetError, match=message):
         load_dataset(tmp_path / "bad.npz")
+
+
+@pytest.mark.parametrize("sig", ["SIGKILL", "SIGTERM"])
+def test_gen_data_throwing_killed_keeps_the_old_file_and_a_rerun_gives_the_same_dataset(tmp_path, sig):
+    """`gen-data throwing` killed while it works: the file that was there is kept, SIGTERM leaves no
+    temporary (after SIGKILL the next write removes it), and the rerun writes the same bytes as a
+    run never interrupted."""
+    import hashlib
+    import signal
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "dmptools", "gen-data", "throwing", "--per-metre", "12"]
+    whole = subprocess.run([*cmd, "--out", str(tmp_path / "whole.npz")], capture_output=True, text=True)
+    assert whole.returncode == 0, whole.stderr
+    out = tmp_path / "t.npz"
+    out.write_bytes(b"an older dataset")
+    proc = subprocess.Popen([*cmd, "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    assert proc.stderr.readline().startswith("throwing")  # the work has started
+    proc.send_signal(getattr(signal, sig))
+    code = proc.wait()
+    if code == 0:
+        pytest.skip("the dataset was written before the signal arrived")
+    assert code == (-signal.SIGKILL if sig == "SIGKILL" else 128 + signal.SIGTERM)
+    assert out.read_bytes() == b"an older dataset"
+    if sig == "SIGTERM":
+        assert not list(tmp_path.glob("*.tmp"))
+    again = subprocess.run([*cmd, "--out", str(out)], capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    assert not list(tmp_path.glob("*.tmp"))
+    digest = [hashlib.sha256(p.read_bytes()).hexdigest() for p in (out, tmp_path / "whole.npz")]
+    assert digest[0] == digest[1]

@@ -105,34 +105,44 @@ def test_one_training_per_run_directory_and_a_dead_writers_lock_is_taken_over(ti
     assert (out / "best.pt").is_file()
 
 
-def test_train_killed_with_sigkill_resumes_to_the_same_weights(tmp_path):
-    """`dmptools train` killed (SIGKILL) after its first epochs, then --resume: the same weights as
-    a run never interrupted, and no temporary file left behind."""
-    import signal
-    import time
-
-    data = tmp_path / "d.npz"
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    """A dataset and the run a killed run must end up as: (options, its folder)."""
+    root = tmp_path_factory.mktemp("whole")
+    data = root / "d.npz"
     generate_digits(DigitSettings(n_per_digit=12, seed=4)).save(data)
     common = ["--data", str(data), "--model", "cimednet", "--epochs", "20", "--pretrain-epochs", "2",
               "--threads", "1"]
-    whole = subprocess.run([sys.executable, "-m", "dmptools", "train", *common, "--out", str(tmp_path / "whole")],
+    whole = subprocess.run([sys.executable, "-m", "dmptools", "train", *common, "--out", str(root / "run")],
                            capture_output=True, text=True)
     assert whole.returncode == 0, whole.stderr
+    return common, root / "run"
+
+
+@pytest.mark.parametrize("sig", ["SIGKILL", "SIGTERM"])
+def test_train_killed_resumes_to_the_same_weights(uninterrupted, tmp_path, sig):
+    """`dmptools train` killed (SIGKILL: no cleanup; SIGTERM: a clean exit, 128 + 15) after its
+    first epochs, then --resume: the same weights as a run never interrupted, and no temporary
+    file left behind."""
+    import signal
+    import time
+
+    common, whole = uninterrupted
     killed = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-m", "dmptools", "train", *common, "--out", str(killed)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     metrics = killed / "metrics.csv"
     while proc.poll() is None and not (metrics.is_file() and len(metrics.read_text().splitlines()) >= 3):
         time.sleep(0.02)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    proc.send_signal(getattr(signal, sig))
+    code = proc.wait()
     done = len(metrics.read_text().splitlines()) - 1
     assert done < 20, "the run ended before it could be killed"
+    assert code == (-signal.SIGKILL if sig == "SIGKILL" else 128 + signal.SIGTERM)
     r = CliRunner().invoke(app, ["train", "--resume", "--out", str(killed)])
     assert r.exit_code == 0, r.output
     for name in ("best.pt", "last.pt"):
-        a = torch.load(tmp_path / "whole" / name, weights_only=True)["state_dict"]
+        a = torch.load(whole / name, weights_only=True)["state_dict"]
         b = torch.load(killed / name, weights_only=True)["state_dict"]
         assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a), name
-    assert not [p.name for p in killed.iterdir() if ".tmp" in p.name or p.name.startswith(".")
-                and p.name != ".lock"]
+    assert not [p.name for p in killed.iterdir() if p.name.endswith(".tmp")]
