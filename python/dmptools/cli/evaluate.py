@@ -5,10 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
-
-from dmptools.cli.paths import out_path
 from typer.core import TyperGroup
 
+from dmptools.cli.paths import out_path
 from dmptools.limits import check_side
 
 

@@ -8,7 +8,6 @@ import numpy as np
 import typer
 
 from dmptools.cli.paths import out_path
-
 from dmptools.digits.amnist import COPIES
 from dmptools.digits.generate import DigitSettings
 from dmptools.throwing.throws import GRID

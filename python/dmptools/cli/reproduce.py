@@ -14,7 +14,7 @@ from dmptools.cli.paths import out_path
 def reproduce(
     out: Path = typer.Option(..., "--out", parser=out_path,
                              help="Folder for report.md, its figures and every step's files; "
-                                                "re-running with it reuses the finished steps."),
+                             "re-running with it reuses the finished steps."),
     scale: str = typer.Option("demo", "--scale", help="demo (minutes on 2 CPU cores), reduced (4 hours or more "
                                                       "with its seeds) or full (the dissertation's counts: a GPU or "
                                                       "a cluster)."),

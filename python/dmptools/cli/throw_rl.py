@@ -10,7 +10,6 @@ from pathlib import Path
 import typer
 
 from dmptools.cli.paths import out_path
-
 from dmptools.experiments.configs import GPR, RL, Augment, Latent
 
 app = typer.Typer(help="Robot ball throwing (chapter 3): latent spaces, reinforcement learning, GPR.",

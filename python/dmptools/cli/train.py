@@ -7,7 +7,6 @@ from pathlib import Path
 import typer
 
 from dmptools.cli.paths import out_path
-
 from dmptools.nets import NAMES
 from dmptools.training.config import TrainConfig
 

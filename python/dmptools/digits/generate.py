@@ -14,8 +14,8 @@ from dmptools.digits.assemble import Progress, assemble
 from dmptools.digits.backgrounds import background_bank, composite
 from dmptools.digits.dataset import SPLITS, DigitDataset
 from dmptools.digits.strokes import digit_path
-from dmptools.primitives import ALDMP, DMP
 from dmptools.limits import check_count, check_memory, check_side
+from dmptools.primitives import ALDMP, DMP
 from dmptools.splits import assign_splits
 
 # The dissertation's named datasets, as settings on top of DigitSettings' defaults.

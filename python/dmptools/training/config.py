@@ -5,8 +5,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from dmptools.nets import NAMES
 from dmptools.limits import check_count
+from dmptools.nets import NAMES
 from dmptools.parallel import check_parallel
 
 LOSSES = {"dmp": ("parameter", "trajectory"), "aldmp": ("parameter", "path")}
