@@ -91,6 +91,23 @@ def test_paired_cells_get_a_paired_test_and_others_welch():
     assert one.outcome == v.TENDENCY and "no test" in one.statistic
 
 
+def test_cells_no_seed_changes_are_not_replicated_by_seeds():
+    """PCA and the DMP space do not depend on the latent-space seed: five seeds give five copies of
+    one value, and numerical noise in their differences must not pass for a t of 60,000. The
+    ordering is a tendency; a cell that does vary (the AE) is still tested against a constant one."""
+    from dmptools.experiments.verdicts import TENDENCY, Sample, less
+
+    # the reduced run's Table 3.2 cells over latent seeds 0-4: the same fit up to a part in a million
+    dmp = Sample.of([0.040485904366318284, 0.04048588634677107, 0.040485931529438135, 0.04048588634677107,
+                     0.04048588634677107], "seeds", "seeds")
+    pca = Sample.of([0.03939887463306831, 0.039398938209674536, 0.03939891004707204, 0.03939891988557734,
+                     0.03939893866912146], "seeds", "seeds")
+    v = less(pca, dmp, "PCA < DMP")
+    assert v.outcome == TENDENCY and "do not replicate" in v.statistic
+    ae = Sample.of([0.011, 0.014, 0.019, 0.012, 0.013], "seeds", "seeds")
+    assert less(ae, pca, "AE < PCA").held
+
+
 def test_table_2_2_over_seeds_is_tested_paired_by_seed():
     """Three seeds per cell: the seeds' means are the replicates (n = 3), paired by seed."""
     sc = SCALES["reduced"]

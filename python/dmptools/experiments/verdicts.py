@@ -89,6 +89,9 @@ def compare(a: Sample, b: Sample, rank: bool = False) -> tuple[str, float, int]:
     if paired and a.n != b.n:
         raise ValueError(f"cells of the same items ({a.pairs!r}) hold {a.n} and {b.n} values")
     if paired and a.n > 1:
+        if _constant(a) and _constant(b):  # e.g. PCA and the DMP space, which no training seed changes
+            return "no test (every replicate gives the same value: the seeds do not replicate these cells)", \
+                math.nan, a.n
         d = np.subtract(a.values, b.values)
         if np.all(d == d[0]):
             return f"paired: every difference {d[0]:.3g}", (0.0 if d[0] != 0 else 1.0), a.n
@@ -180,6 +183,16 @@ def all_held(verdicts: Sequence[Verdict]) -> bool | None:
 def table(verdicts: Sequence[Verdict]) -> list[str]:
     """The checks as a Markdown table."""
     return ["| claim | outcome | statistic | replicate unit (n) |", "|---|---|---|---|", *(v.line() for v in verdicts)]
+
+
+COPIES = 1e-4  # replicates within this share of their mean are copies of one value (numerical noise)
+
+
+def _constant(s: Sample) -> bool:
+    """Replicates that are copies of one value: a method no seed changes (PCA, the DMP space),
+    whose seeds differ only by numerical noise (a part in a million: the GP optimiser's rounding,
+    MuJoCo). Such a spread is no basis for a test."""
+    return s.values is not None and max(s.values) - min(s.values) <= COPIES * max(abs(s.mean), 1e-300)
 
 
 def _outcome(in_order: bool, p: float) -> str:
