@@ -103,6 +103,10 @@ def _setup(case: str, w: Path) -> None:
         doc = json.loads((w / "run" / "config.json").read_text())
         del doc["model"]["spec"]
         (w / "run" / "config.json").write_text(json.dumps(doc))
+    elif case == "bad-options":
+        doc = json.loads((w / "run" / "config.json").read_text())
+        doc["options"]["speed"] = 2
+        (w / "run" / "config.json").write_text(json.dumps(doc))
     elif case == "latent-v2":
         with np.load(w / "lat" / "pca.npz") as z:
             arrays = {k: z[k] for k in z.files}
@@ -148,6 +152,8 @@ CASES = {
                                1, "--duration must be positive and at most 60 s"),
     "run config without its spec": (["eval", "run", "run", "--data", "d.npz"], "no-spec", 1,
                                     "config.json: model lacks 'spec'"),
+    "run config with unknown options": (["eval", "run", "run", "--data", "d.npz"], "bad-options", 1,
+                                        r"config.json holds invalid options: unknown training options \['speed'\]"),
     "lr 1e400": (["train", "--data", "d.npz", "--model", "cimednet", "--out", "r", "--lr", "1e400"], None, 2,
                  "lr must be positive and finite"),
     "autoencoder file of pickled objects": (GPR, "ae-pickle", 1, "ae-tanh.pt is not a readable autoencoder file"),

@@ -309,3 +309,15 @@ def test_resume_of_a_run_killed_in_its_first_epoch(small, tmp_path):
         train(None, tmp_path / "killed", resume=True)
     with pytest.raises(RunError, match="not readable JSON"):
         load_run(tmp_path / "killed")
+
+
+def test_a_run_recorded_with_more_threads_than_this_machine_allows_still_loads():
+    """threads is the machine's: a run trained on a 64-core server (threads=64) is read back here
+    with this machine's bound instead of refused."""
+    from dmptools.parallel import max_parallel
+
+    cfg = TrainConfig(data="d.npz", model="cimednet").to_dict()
+    loaded = TrainConfig.from_stored({**cfg, "threads": 10 * max_parallel()})
+    assert loaded.threads == max_parallel() and loaded.model == "cimednet"
+    with pytest.raises(ValueError, match="threads"):
+        TrainConfig(**{**cfg, "threads": 10 * max_parallel()})

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from dmptools.limits import check_count
 from dmptools.nets import NAMES
-from dmptools.parallel import check_parallel
+from dmptools.parallel import check_parallel, max_parallel
 
 LOSSES = {"dmp": ("parameter", "trajectory"), "aldmp": ("parameter", "path")}
 TARGET_FRAMES = ("digit", "image")
@@ -85,8 +85,13 @@ class TrainConfig:
     @staticmethod
     def from_stored(d: dict) -> "TrainConfig":
         """The options of a recorded run: runs recorded before ``target_frame`` existed were
-        trained in the image frame."""
-        return TrainConfig.from_dict({"target_frame": "image", **d})
+        trained in the image frame. The thread count is the machine's, not the run's: a run
+        trained with 32 threads loads (and resumes) on a laptop, with as many as it allows."""
+        d = {"target_frame": "image", **d}
+        threads = d.get("threads")
+        if isinstance(threads, int) and not isinstance(threads, bool) and threads > max_parallel():
+            d["threads"] = max_parallel()
+        return TrainConfig.from_dict(d)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)

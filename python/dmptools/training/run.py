@@ -72,6 +72,10 @@ def load_run(path: str | os.PathLike, which: str = "best") -> Run:
     if not (path / "config.json").is_file():
         raise RunError(f"{path} is not a training run (no config.json)")
     config = read_run_config(path)
+    try:
+        TrainConfig.from_stored(config["options"])  # read by Run.options: checked here, naming the file
+    except (TypeError, ValueError) as e:
+        raise RunError(f"{path / 'config.json'} holds invalid options: {e}") from None
     m = config["model"]
     try:
         spec = _Spec.from_dict(m["spec"])
