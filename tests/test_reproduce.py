@@ -135,7 +135,13 @@ def test_sigterm_stops_the_workers_and_a_restart_gives_the_same_report(finished,
     workers = _children(proc.pid)
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=120) == 128 + signal.SIGTERM, log.read_text()[-2000:]
-    assert workers and not any(_alive(w) for w in workers)
+    # The pool's workers are killed before the exit; its helpers (a forkserver, the resource
+    # tracker) leave when they read the end of their pipe from the dead parent, a moment later.
+    deadline = time.time() + 30
+    while any(_alive(w) for w in workers) and time.time() < deadline:
+        time.sleep(0.05)
+    assert workers and not any(_alive(w) for w in workers), [Path(f"/proc/{w}/cmdline").read_bytes()
+                                                             for w in workers if _alive(w)]
     assert reproduce(out, "test", amnist=None).read_text() == md
     assert not [p for p in out.rglob("*.tmp")]
 
