@@ -40,11 +40,7 @@ struct AlLanes {
       n = std::max<std::ptrdiff_t>(n, lengths[idx[j]]);
     }
   }
-  V dot_w(int l, const V* v) const {
-    V sum = V::Zero();
-    for (int k = 0; k < N; ++k) sum += w[l * N + k] * v[k];
-    return sum;
-  }
+  V dot_w(int l, const V* v) const { return lane_dot(w.data() + l * N, v, N); }
 };
 
 // Step s_{i+1} - s_i of every lane; 0 past a lane's length (its state then stays put).

@@ -4,6 +4,7 @@
 #include <limits>
 #include <vector>
 
+#include "exp.hpp"
 #include "lanes.hpp"
 #include "dmptools/spec.hpp"
 
@@ -25,39 +26,36 @@ class Basis {
   using V = Lane<S, W>;
 
   explicit Basis(const Spec& spec)
-      : n_(spec.n_basis()), cutoff_(S(spec.rbf_cutoff)), floor_(V::Constant(-cutoff_).exp()), c_(n_), h_(n_),
+      : n_(spec.n_basis()), cutoff_(S(spec.rbf_cutoff)), floor_(exp_nonpositive(V(V::Constant(-cutoff_)))), c_(n_), h_(n_),
         r_(n_) {
     for (int k = 0; k < n_; ++k) c_[k] = S(spec.centers[k]), h_[k] = S(spec.widths[k]);
   }
 
   void eval(const V& x, V* phi, V* dphi = nullptr) {
-    V m = V::Constant(-std::numeric_limits<S>::max());
+    V m0 = V::Constant(-std::numeric_limits<S>::max()), m1 = m0;  // two chains of max()
     for (int k = 0; k < n_; ++k) {
       r_[k] = -h_[k] * (x - c_[k]).square();
-      m = m.max(r_[k]);
+      (k % 2 ? m1 : m0) = (k % 2 ? m1 : m0).max(r_[k]);
     }
-    V sum = V::Zero();
+    const V m = m0.max(m1);
     for (int k = 0; k < n_; ++k) {
       r_[k] -= m;
       // Most basis functions are clamped in every lane (about 9 of 25 are not, per phase):
       // they get the clamp's exp without computing it, bit for bit the same value.
-      r_[k] = r_[k].maxCoeff() > -cutoff_ ? V(r_[k].max(-cutoff_).exp()) : floor_;
-      sum += r_[k];
+      r_[k] = r_[k].maxCoeff() > -cutoff_ ? exp_nonpositive(V(r_[k].max(-cutoff_))) : floor_;
     }
-    const V inv = sum.inverse();
+    const V inv = lane_sum(r_.data(), n_).inverse();
+    const V xs = x * inv;
     if (!dphi) {
-      const V xs = x * inv;
       for (int k = 0; k < n_; ++k) phi[k] = xs * r_[k];
       return;
     }
-    V mean_de = V::Zero();  // d/dx log sum psi
+    for (int k = 0; k < n_; ++k) dphi[k] = S(-2) * h_[k] * (x - c_[k]);  // d/dx of the exponent, for now
+    const V mean_de = lane_dot(r_.data(), dphi, n_) * inv;  // d/dx log sum psi
     for (int k = 0; k < n_; ++k) {
-      r_[k] *= inv;
-      dphi[k] = S(-2) * h_[k] * (x - c_[k]);  // d/dx of the exponent, for now
-      mean_de += r_[k] * dphi[k];
-      phi[k] = x * r_[k];
+      phi[k] = xs * r_[k];
+      dphi[k] = r_[k] * inv + phi[k] * (dphi[k] - mean_de);
     }
-    for (int k = 0; k < n_; ++k) dphi[k] = r_[k] + phi[k] * (dphi[k] - mean_de);
   }
 
  private:

@@ -38,11 +38,7 @@ struct DmpLanes {
   }
 
   // sum_k w_lk v_k for lane vectors v.
-  V dot_w(int l, const V* v) const {
-    V sum = V::Zero();
-    for (int k = 0; k < N; ++k) sum += w[l * N + k] * v[k];
-    return sum;
-  }
+  V dot_w(int l, const V* v) const { return lane_dot(w.data() + l * N, v, N); }
 };
 
 template <class S, int W>
@@ -111,12 +107,7 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
 
     basis.eval(x, phi.data(), dphi.data());
     for (int l = 0; l < d; ++l) {
-      V f = V::Zero(), f_tau = V::Zero();
-      for (int k = 0; k < N; ++k) {
-        f += q.w[l * N + k] * phi[k];
-        f_tau += q.w[l * N + k] * dphi[k];
-      }
-      f_tau *= x_tau;
+      const V f = q.dot_w(l, phi.data()), f_tau = q.dot_w(l, dphi.data()) * x_tau;
       const V zdot = (az * (bz * (q.g[l] - y[l]) - z[l]) + q.a[l] * f) * inv_tau;
       // d/dtau: (2.54)-(2.55)
       const V z_tau_next = z_tau[l] + step * (az * (-bz * y_tau[l] - z_tau[l]) + q.a[l] * f_tau - zdot);

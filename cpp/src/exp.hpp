@@ -1,0 +1,97 @@
+// exp(x) for x <= 0, lane by lane and without a division (Eigen's double exp divides): the
+// Gaussians of the basis only ever take exp of a shifted, clamped exponent in [-cutoff, 0].
+//
+// exp(x) = 2^n exp(f), n = round(x / ln 2), f = x - n ln 2 in [-ln2 / 2, ln2 / 2] (Cody-Waite
+// split of ln 2), exp(f) by its Taylor polynomial of degree 13 (double; truncation below 1e-17)
+// or 7 (float; below 6e-9), and 2^n built in the exponent bits. n is rounded by the 1.5 * 2^52
+// (2^23) shift, so no rounding instruction is needed and the loop vectorises on every x86-64
+// level (SSE2 included). Arguments below the smallest normal result (-708 / -87) are raised to
+// it: such terms are below exp(-87) of the basis' largest term, far under its rounding.
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+
+#include "lanes.hpp"
+
+namespace dmptools {
+
+template <class S>
+struct ExpTraits;
+
+template <>
+struct ExpTraits<double> {
+  using Bits = std::int64_t;
+  static constexpr double lowest = -708.0, shift = 6755399441055744.0;  // 1.5 * 2^52
+  static constexpr int mantissa = 52, bias = 1023, degree = 13;
+};
+
+template <>
+struct ExpTraits<float> {
+  using Bits = std::int32_t;
+  static constexpr float lowest = -87.0f, shift = 12582912.0f;  // 1.5 * 2^23
+  static constexpr int mantissa = 23, bias = 127, degree = 7;
+};
+
+// 1 / k!, k = 0..13, evaluated by the compiler.
+struct InverseFactorials {
+  double c[14];
+  constexpr InverseFactorials() : c() {
+    c[0] = 1.0;
+    for (int k = 1; k < 14; ++k) c[k] = c[k - 1] / k;
+  }
+};
+inline constexpr InverseFactorials kInverseFactorials{};
+
+template <class S>
+inline S exp_nonpositive(S x) {
+  using T = ExpTraits<S>;
+  using Bits = typename T::Bits;
+  x = x < S(T::lowest) ? S(T::lowest) : x;
+  const S t = x * S(1.4426950408889634074) + S(T::shift);  // n in the low mantissa bits
+  const S n = t - S(T::shift);
+  const S f = (x - n * S(0.693145751953125)) - n * S(1.42860682030941723212e-6);
+  S p = S(kInverseFactorials.c[T::degree]);  // Horner on the Taylor coefficients 1 / k!
+  for (int k = T::degree - 1; k >= 0; --k) p = p * f + S(kInverseFactorials.c[k]);
+  Bits bits, shift_bits;
+  const S shift = S(T::shift);
+  std::memcpy(&bits, &t, sizeof(S));
+  std::memcpy(&shift_bits, &shift, sizeof(S));
+  const Bits scale_bits = (bits - shift_bits + T::bias) << T::mantissa;
+  S scale;
+  std::memcpy(&scale, &scale_bits, sizeof(S));
+  return p * scale;
+}
+
+// The same arithmetic on W lanes at once, in GCC / Clang vector types (lowered to the target's
+// registers: four SSE2 or two AVX2 operations for 8 doubles), since the bit manipulation of 2^n
+// does not auto-vectorise through Eigen arrays.
+template <class S, int W>
+inline Lane<S, W> exp_nonpositive(const Lane<S, W>& x) {
+  Lane<S, W> out;
+  if constexpr (W == 1) {
+    out[0] = exp_nonpositive(x[0]);
+  } else {
+    using T = ExpTraits<S>;
+    using Bits = typename T::Bits;
+    typedef S VS __attribute__((vector_size(sizeof(S) * W)));
+    typedef Bits VB __attribute__((vector_size(sizeof(S) * W)));
+    const Lane<S, W> clamped = x.max(S(T::lowest));
+    VS v;
+    std::memcpy(&v, clamped.data(), sizeof v);
+    const VS t = v * S(1.4426950408889634074) + S(T::shift);
+    const VS n = t - S(T::shift);
+    const VS f = (v - n * S(0.693145751953125)) - n * S(1.42860682030941723212e-6);
+    VS p = f * S(kInverseFactorials.c[T::degree]) + S(kInverseFactorials.c[T::degree - 1]);
+    for (int k = T::degree - 2; k >= 0; --k) p = p * f + S(kInverseFactorials.c[k]);
+    const S shift = S(T::shift);
+    Bits shift_bits;
+    std::memcpy(&shift_bits, &shift, sizeof(S));
+    const VB scale_bits = ((VB)t - (shift_bits - T::bias)) << T::mantissa;
+    p *= (VS)scale_bits;
+    std::memcpy(out.data(), &p, sizeof p);
+  }
+  return out;
+}
+
+}  // namespace dmptools
