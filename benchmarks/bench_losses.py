@@ -137,20 +137,69 @@ def report(title, make_cases, batches, thread_counts, min_time, baseline="autogr
     return results
 
 
+# Vector arithmetic instructions per sample-step of the fused loss + gradient (cpp/src/dmp.cpp,
+# basis.hpp, unit_response.hpp), counted in the source for d = 2: per basis function 14 in the
+# basis (exponent, shift, clamp, sum, derivative), 7 in its unit response, 2 d + d in the forcing
+# dot products and the gradient contraction; 22 per exp (reduction, degree-13 polynomial, scale);
+# 26 per dimension besides. The rollout alone: 9 per basis function (no derivative, no
+# sensitivity), 2 per dimension's forcing and 10 per dimension. docs/performance.md derives these.
+def vector_ops(n_basis: int, n_dims: int, n_exp: float, with_grad: bool) -> float:
+    if with_grad:
+        return n_basis * (14 + 7 + 3 * n_dims) + 22 * n_exp + 26 * n_dims
+    return n_basis * (9 + n_dims) + 22 * n_exp + 10 * n_dims
+
+
+def exps_per_step(spec, taus, n_steps: int) -> float:
+    """The basis functions one sample must exponentiate per step (the rest lie below the cutoff of
+    the largest), on average over the steps and the samples: the fewest exps any lane layout needs."""
+    import numpy as np
+
+    c, h = np.array(spec.centers), np.array(spec.widths)
+    t = np.arange(n_steps) * spec.dt
+    x = np.exp(-spec.alpha_x * t[None, :] / np.asarray(taus)[:, None])[..., None]
+    r = -h * (x - c) ** 2
+    return float(((r - r.max(-1, keepdims=True)) > -spec.rbf_cutoff).sum(-1).mean())
+
+
+def cpu_ghz() -> float | None:
+    try:
+        mhz = [float(line.split(":")[1]) for line in open("/proc/cpuinfo") if line.startswith("cpu MHz")]
+        return max(mhz) / 1000 if mhz else None
+    except OSError:
+        return None
+
+
+# Lanes of one vector register per level and dtype; every level is assumed to issue two vector
+# FP operations per cycle (two FMA / add pipes: Skylake-SP to Sapphire Rapids, Zen 2 to Zen 4).
+LANES = {"baseline": (2, 4), "x86-64-v2": (2, 4), "x86-64-v3": (4, 8), "x86-64-v4": (8, 16)}
+FP_PIPES = 2
+
+
 def kernel_report(min_time: float) -> None:
-    """The C++ core called directly (no torch): ns per sample and integration step, batch 128, one thread."""
+    """The C++ core called directly (no torch): ns per sample and integration step, batch 128, one
+    thread, against the arithmetic bound of the kernel's level."""
     from dmptools import _core
 
-    print("\n### C++ kernel alone (batch 128, T = 300, one thread)\n")
-    for dtype in (torch.float64, torch.float32):
+    ghz = cpu_ghz()
+    print(f"\n### C++ kernel alone (batch 128, T = {T}, one thread; level {_core.kernel_level}, "
+          f"{f'{ghz:.2f} GHz' if ghz else 'clock unknown'})\n")
+    for i, dtype in enumerate((torch.float64, torch.float32)):
         spec, params, targets = dmp_inputs(128, dtype)
         p, t = params.numpy(), targets.numpy()
         lengths = torch.full((128,), T).numpy()
         loss = timed(functools.partial(_core.dmp_trajectory_loss, spec.core, p, t, lengths, spec.dt, True, 1), min_time)
         roll = timed(functools.partial(_core.dmp_rollout, spec.core, p, T, spec.dt, False, 1), min_time)
         per = 1e9 / (128 * T)
-        print(f"{str(dtype)[6:]}: trajectory loss + gradient {loss * per:.0f} ns, "
-              f"rollout {roll * per:.0f} ns per sample-step")
+        line = (f"{str(dtype)[6:]}: trajectory loss + gradient {loss * per:.0f} ns, "
+                f"rollout {roll * per:.0f} ns per sample-step")
+        lanes = LANES.get(_core.kernel_level, (None, None))[i]
+        if ghz and lanes:
+            n_exp = exps_per_step(spec, params[:, spec.n_dims * spec.n_basis].double().numpy(), T)
+            b_loss, b_roll = (vector_ops(spec.n_basis, spec.n_dims, n_exp, g) / (lanes * FP_PIPES * ghz)
+                              for g in (True, False))
+            line += (f"; bound {b_loss:.0f} / {b_roll:.0f} ns ({lanes} lanes x {FP_PIPES} pipes, "
+                     f"{n_exp:.1f} exps a step): {loss * per / b_loss:.1f}x / {roll * per / b_roll:.1f}x it")
+        print(line)
 
 
 def main() -> None:

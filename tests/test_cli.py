@@ -23,6 +23,8 @@ def test_info_lists_parameter_counts():
     result = CliRunner().invoke(app, ["info"])
     assert result.exit_code == 0
     assert "DMP: 55 parameters" in result.output and "ALDMP: 56 parameters" in result.output
+    from dmptools import _core
+    assert f"C++ kernels: {_core.kernel_level} (this CPU runs {', '.join(_core.runnable())}" in result.output
 
 
 def test_console_script_is_installed():

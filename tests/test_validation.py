@@ -240,8 +240,9 @@ def test_every_bound_function_has_a_stub_and_a_docstring():
 
     stub = ast.parse((Path(_core.__file__).parent / "_core.pyi").read_text())
     stubbed = {n.name for n in stub.body if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
-    bound = {name for name in dir(_core) if not name.startswith("_")}
-    assert bound == stubbed
+    compiled = _core.load()  # the extension module of the level in use, without the dispatcher's names
+    bound = {name for name in dir(compiled) if not name.startswith("_") and callable(getattr(compiled, name))}
+    assert bound | {"runnable", "load"} == stubbed
     for name in bound - {"Spec"}:  # a written docstring besides pybind11's typed signature lines
-        lines = getattr(_core, name).__doc__.splitlines()
+        lines = getattr(compiled, name).__doc__.splitlines()
         assert any(line.startswith(f"{name}(") and "numpy" not in line and "->" in line for line in lines), name

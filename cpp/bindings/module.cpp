@@ -328,11 +328,30 @@ void bind_dtw(py::module_& m) {
       py::arg("b_offsets").noconvert(), py::arg("band") = -1, py::arg("norm") = 1, py::arg("threads") = 0);
 }
 
+
+// The x86-64 levels this CPU runs, lowest first ("x86-64-v2", "x86-64-v3", "x86-64-v4"); empty on
+// other architectures. This file is compiled once, for the baseline, and linked into every level.
+std::vector<std::string> cpu_levels() {
+  std::vector<std::string> levels;
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("x86-64-v2")) levels.push_back("x86-64-v2");
+  if (__builtin_cpu_supports("x86-64-v3")) levels.push_back("x86-64-v3");
+  if (__builtin_cpu_supports("x86-64-v4")) levels.push_back("x86-64-v4");
+#endif
+  return levels;
+}
+
 }  // namespace
 
-PYBIND11_MODULE(_core, m) {
+namespace dmptools {
+
+void bind_module(py::module_& m, const char* level) {
   m.doc() = "dmptools C++ core: DMP / normalized AL-DMP integration with exact sensitivities.";
-  py::class_<Spec>(m, "Spec")
+  m.attr("kernel_level") = level;
+  m.def("cpu_levels", &cpu_levels, "cpu_levels() -> [str]: the x86-64 levels (x86-64-v2 ... v4) this CPU runs.");
+  // module_local: several levels may be imported side by side (tests compare them), each with its own Spec
+  py::class_<Spec>(m, "Spec", py::module_local())
       .def(py::init<int, std::vector<double>, std::vector<double>, double, double, double, bool, double>(),
            py::arg("n_dims"), py::arg("centers"), py::arg("widths"), py::arg("alpha_z"), py::arg("beta_z"),
            py::arg("alpha_x"), py::arg("scale_forcing"), py::arg("rbf_cutoff"))
@@ -346,3 +365,5 @@ PYBIND11_MODULE(_core, m) {
   bind<float>(m);
   bind_dtw(m);
 }
+
+}  // namespace dmptools

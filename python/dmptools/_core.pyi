@@ -3,6 +3,7 @@ float64 (all of one call alike; lengths and offsets int64); B is the batch, P th
 d the dimensions, N the basis functions. Every function raises ValueError naming the array,
 index and value it refuses. threads = 0 uses every core."""
 
+from types import ModuleType
 from typing import Literal, overload
 
 import numpy as np
@@ -10,6 +11,18 @@ from numpy.typing import NDArray
 
 Floats = NDArray[np.float32] | NDArray[np.float64]
 Ints = NDArray[np.int64]
+
+kernel_level: str
+"""The instruction-set level of the module in use: baseline, x86-64-v2 ... v4, or native."""
+LEVELS: tuple[str, ...]
+ENV: str
+
+def runnable() -> list[str]:
+    """The levels built into this installation that this CPU runs, lowest first."""
+def load(level: str | None = None) -> ModuleType:
+    """The core module of level (default: $DMPTOOLS_KERNELS, else the highest runnable)."""
+def cpu_levels() -> list[str]:
+    """cpu_levels() -> [str]: the x86-64 levels (x86-64-v2 ... v4) this CPU runs."""
 
 class Spec:
     """Constants shared by a DMP and a normalized AL-DMP, validated on construction."""

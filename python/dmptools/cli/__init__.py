@@ -34,9 +34,12 @@ def _root(
 
 @app.command("info")
 def info() -> None:
-    """Show the default DMP and normalized AL-DMP specs and their parameter counts."""
+    """Show the C++ kernels' instruction-set level and the default DMP and normalized AL-DMP specs."""
+    from dmptools import _core
     from dmptools.primitives import ALDMP, DMP
 
+    typer.echo(f"C++ kernels: {_core.kernel_level} (this CPU runs {', '.join(_core.runnable())}; "
+               f"{_core.ENV}=<level> picks a lower one)")
     for spec in (DMP(), ALDMP()):
         d = spec.to_dict()
         typer.echo(f"{d['kind']}: {spec.n_params} parameters (n_dims={spec.n_dims}, n_basis={spec.n_basis}, "
