@@ -41,7 +41,8 @@ function(dmptools_core module level)
   add_library(${module}_kernels OBJECT cpp/src/dmp.cpp cpp/src/aldmp.cpp cpp/src/fit.cpp cpp/src/dtw.cpp)
   target_include_directories(${module}_kernels PRIVATE cpp/include)
   target_link_libraries(${module}_kernels PRIVATE Eigen3::Eigen)
-  target_compile_options(${module}_kernels PRIVATE -O3 -fopenmp-simd ${DMPTOOLS_WARNINGS} ${ARGN})
+  # -fno-math-errno: sqrt without an errno check vectorises (no kernel reads errno)
+  target_compile_options(${module}_kernels PRIVATE -O3 -fopenmp-simd -fno-math-errno ${DMPTOOLS_WARNINGS} ${ARGN})
   set_target_properties(${module}_kernels PROPERTIES POSITION_INDEPENDENT_CODE ON CXX_VISIBILITY_PRESET hidden
                                                      VISIBILITY_INLINES_HIDDEN ON)
   pybind11_add_module(${module} MODULE NO_EXTRAS cpp/bindings/init.cpp $<TARGET_OBJECTS:dmptools_bindings>

@@ -19,7 +19,15 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
 
+from bench_losses import FP_PIPES, LANES, cpu_ghz  # the same levels, lanes and clock as the loss benchmark
+from dmptools import _core
 from dmptools.evaluation import dtw_distances
+
+# Vector instructions per cell of the anti-diagonal loop (cpp/src/dtw.cpp), d = 2: a subtraction
+# and a multiply-add per coordinate (the first a multiply), the square root, two min and an add.
+# The square root is counted as one; its throughput (one 4-lane vsqrtpd per 8-9 cycles on Skylake
+# and Zen 3) is what bounds the loop in practice, so the bound below is the arithmetic's alone.
+OPS_PER_CELL = 8
 
 
 def _dtai_chunk(pairs) -> list[float]:
@@ -73,8 +81,11 @@ def main() -> None:
         rows.append((threads, t_ours, t_ref))
         err = np.abs(ours - ref).max() / np.abs(ref).max()
         assert err < 1e-12, f"dmptools and dtaidistance disagree: relative {err:.1e}"
+    ghz, lanes = cpu_ghz(), LANES.get(_core.kernel_level, (None,))[0]
+    bound = f"{OPS_PER_CELL / (lanes * FP_PIPES * ghz):.2f} ns / cell" if ghz and lanes else "unknown"
     print(f"{args.pairs} pairs, {cells / args.pairs:,.0f} cells per pair on average, Euclidean cost, full table; "
-          f"results agree to 1e-12 relative\n")
+          f"results agree to 1e-12 relative; kernels {_core.kernel_level}, arithmetic bound {bound} "
+          f"({OPS_PER_CELL} vector ops a cell, {lanes} lanes x {FP_PIPES} pipes)\n")
     print("| threads | dmptools s | dtaidistance s | dmptools ns / cell | speed-up |\n|---|---|---|---|---|")
     for threads, t_ours, t_ref in rows:
         print(f"| {threads} | {t_ours:.3f} | {t_ref:.3f} | {1e9 * t_ours * threads / cells:.2f} "

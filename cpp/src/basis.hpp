@@ -27,11 +27,13 @@ class Basis {
 
   explicit Basis(const Spec& spec)
       : n_(spec.n_basis()), cutoff_(S(spec.rbf_cutoff)), floor_(exp_nonpositive(V(V::Constant(-cutoff_)))), c_(n_), h_(n_),
-        r_(n_) {
+        r_(n_), de_(n_) {
     for (int k = 0; k < n_; ++k) c_[k] = S(spec.centers[k]), h_[k] = S(spec.widths[k]);
   }
 
-  void eval(const V& x, V* phi, V* dphi = nullptr) {
+  // Computes what phi(k) and dphi(k) need for the phases x: the loops that use the values one
+  // basis function at a time call these instead of eval() and keep no arrays of them.
+  void prepare(const V& x, bool derivative) {
     V m0 = V::Constant(-std::numeric_limits<S>::max()), m1 = m0;  // two chains of max()
     for (int k = 0; k < n_; ++k) {
       r_[k] = -h_[k] * (x - c_[k]).square();
@@ -44,17 +46,22 @@ class Basis {
       // they get the clamp's exp without computing it, bit for bit the same value.
       r_[k] = r_[k].maxCoeff() > -cutoff_ ? exp_nonpositive(V(r_[k].max(-cutoff_))) : floor_;
     }
-    const V inv = lane_sum(r_.data(), n_).inverse();
-    const V xs = x * inv;
-    if (!dphi) {
-      for (int k = 0; k < n_; ++k) phi[k] = xs * r_[k];
-      return;
-    }
-    for (int k = 0; k < n_; ++k) dphi[k] = S(-2) * h_[k] * (x - c_[k]);  // d/dx of the exponent, for now
-    const V mean_de = lane_dot(r_.data(), dphi, n_) * inv;  // d/dx log sum psi
+    inv_ = lane_sum(r_.data(), n_).inverse();
+    xs_ = x * inv_;
+    if (!derivative) return;
+    for (int k = 0; k < n_; ++k) de_[k] = S(-2) * h_[k] * (x - c_[k]);  // d/dx of the exponent
+    mean_de_ = lane_dot(r_.data(), de_.data(), n_) * inv_;  // d/dx log sum psi
+  }
+
+  // phi_k(x) of the prepared phases, and d phi_k / dx from it (after prepare(x, true)).
+  V phi(int k) const { return xs_ * r_[k]; }
+  V dphi(int k, const V& phi_k) const { return r_[k] * inv_ + phi_k * (de_[k] - mean_de_); }
+
+  void eval(const V& x, V* phi_out, V* dphi_out = nullptr) {
+    prepare(x, dphi_out != nullptr);
     for (int k = 0; k < n_; ++k) {
-      phi[k] = xs * r_[k];
-      dphi[k] = r_[k] * inv + phi[k] * (dphi[k] - mean_de);
+      phi_out[k] = phi(k);
+      if (dphi_out) dphi_out[k] = dphi(k, phi_out[k]);
     }
   }
 
@@ -63,7 +70,8 @@ class Basis {
   S cutoff_;
   V floor_;  // exp(-cutoff) in every lane, from the same vector exp as the unclamped terms
   std::vector<S> c_, h_;
-  LaneVec<S, W> r_;
+  LaneVec<S, W> r_, de_;  // psi_k / max psi (then the exps), d/dx of the exponents
+  V inv_, xs_, mean_de_;
 };
 
 }  // namespace dmptools

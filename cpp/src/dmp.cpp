@@ -1,6 +1,7 @@
 #include "dmptools/dmp.hpp"
 
 #include <algorithm>
+#include <array>
 #include <vector>
 
 #include "basis.hpp"
@@ -81,34 +82,63 @@ void rollout_group(const Spec& spec, const S* params, const std::ptrdiff_t* idx,
 //   G, Gz     d(y_l, z_l)/d g_l from the attractor term only (2.46)-(2.47); the response to
 //             y0 is 1 - G (2.48)-(2.52); in the scaled form both also get +-sum_k w_lk U_k
 //   x_tau, y_tau, z_tau  d(x, y, z)/d tau (2.54)-(2.58)
-template <class S, int W, class Residual, class GradOf>
+//
+// One pass over the basis functions per step does all the per-function work: the gradient
+// contraction with U_k, the forcing terms with phi_k and d phi_k / dx, and the unit responses,
+// so no array of basis values is stored and reloaded. D > 0 fixes the dimensions at compile time
+// (the per-dimension sums then stay in registers); D = 0 takes them from the spec.
+template <class S, int W, int D, class Residual, class GradOf>
 Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdiff_t* idx, int n_valid,
                              std::ptrdiff_t n_steps, S dt, Residual&& residual, GradOf&& grad_of) {
   using V = Lane<S, W>;
   const S az = S(spec.alpha_z), bz = S(spec.beta_z), ax = S(spec.alpha_x);
   const DmpLanes<S, W> q(spec, params, idx, dt);
-  const int d = q.d, N = q.N;
+  const int d = D > 0 ? D : q.d, N = q.N;
   const V step = q.step, inv_tau = q.inv_tau;
   Basis<S, W> basis(spec);
-  LaneVec<S, W> phi(N), dphi(N), U(N, V::Zero()), Uz(N, V::Zero()), M(std::size_t(d) * N, V::Zero());
+  LaneVec<S, W> U(N, V::Zero()), Uz(N, V::Zero()), M(std::size_t(d) * N, V::Zero());
   LaneVec<S, W> y(q.y0), z(d, V::Zero()), y_tau(d, V::Zero()), z_tau(d, V::Zero()), e(d);
   LaneVec<S, W> eG(d, V::Zero()), e_sum(d, V::Zero());
+  // sum_k w_lk phi_k and sum_k w_lk dphi_k, kept in registers when D > 0
+  std::array<V, (D > 0 ? D : 1)> f_fixed, ft_fixed;
+  LaneVec<S, W> f_dyn(D > 0 ? 0 : d), ft_dyn(D > 0 ? 0 : d);
+  auto f = [&](int l) -> V& {
+    if constexpr (D > 0) return f_fixed[l]; else return f_dyn[l];
+  };
+  auto ft = [&](int l) -> V& {
+    if constexpr (D > 0) return ft_fixed[l]; else return ft_dyn[l];
+  };
+
   V x = V::Ones(), x_tau = V::Zero(), G = V::Zero(), Gz = V::Zero(), e_tau = V::Zero(), loss = V::Zero();
   const V decay = S(1) - ax * step;
   for (std::ptrdiff_t i = 0;; ++i) {
     loss += residual(i, y, e);
     for (int l = 0; l < d; ++l) {
-      for (int k = 0; k < N; ++k) M[l * N + k] += e[l] * U[k];
       eG[l] += G * e[l];
       e_sum[l] += e[l];
       e_tau += e[l] * y_tau[l];
     }
-    if (i + 1 == n_steps) break;
+    if (i + 1 == n_steps) {  // the last sample: its error meets the sensitivities, nothing moves on
+      for (int l = 0; l < d; ++l)
+        for (int k = 0; k < N; ++k) M[l * N + k] += e[l] * U[k];
+      break;
+    }
 
-    basis.eval(x, phi.data(), dphi.data());
+    basis.prepare(x, true);
+    for (int l = 0; l < d; ++l) f(l) = V::Zero(), ft(l) = V::Zero();
+    for (int k = 0; k < N; ++k) {
+      const V phi = basis.phi(k), dphi = basis.dphi(k, phi);
+      for (int l = 0; l < d; ++l) {
+        const V& w = q.w[l * N + k];
+        M[l * N + k] += e[l] * U[k];  // with the sensitivity of sample i, before it moves on
+        f(l) += w * phi;
+        ft(l) += w * dphi;
+      }
+      unit_response_k(U[k], Uz[k], phi, step, az, bz);  // to w_k: (2.43)-(2.45)
+    }
     for (int l = 0; l < d; ++l) {
-      const V f = q.dot_w(l, phi.data()), f_tau = q.dot_w(l, dphi.data()) * x_tau;
-      const V zdot = (az * (bz * (q.g[l] - y[l]) - z[l]) + q.a[l] * f) * inv_tau;
+      const V f_tau = ft(l) * x_tau;
+      const V zdot = (az * (bz * (q.g[l] - y[l]) - z[l]) + q.a[l] * f(l)) * inv_tau;
       // d/dtau: (2.54)-(2.55)
       const V z_tau_next = z_tau[l] + step * (az * (-bz * y_tau[l] - z_tau[l]) + q.a[l] * f_tau - zdot);
       y_tau[l] += step * (z_tau[l] - inv_tau * z[l]);
@@ -118,7 +148,7 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
       z[l] += dt * zdot;
     }
     x_tau = x_tau * decay + ax * step * inv_tau * x;  // (2.57)
-    unit_response_step(U, Uz, G, Gz, phi, step, az, bz);  // to w_k and g: (2.43)-(2.47)
+    unit_response_goal(G, Gz, step, az, bz);  // to g: (2.46)-(2.47)
     x *= decay;  // (2.3)
   }
   for (int j = 0; j < n_valid; ++j) {
@@ -140,6 +170,15 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
     grad[spec.dmp_tau_index()] = e_tau[j];
   }
   return loss;
+}
+
+// Calls body(std::integral_constant<int, D>) with D = d for the planar case, else D = 0.
+template <class Body>
+void with_dims(int d, Body&& body) {
+  if (d == 2)
+    body(std::integral_constant<int, 2>{});
+  else
+    body(std::integral_constant<int, 0>{});
 }
 
 double work_per_sample(const Spec& spec, std::ptrdiff_t n_steps) {
@@ -175,8 +214,10 @@ void dmp_rollout_vjp(const Spec& spec, const S* params, std::ptrdiff_t batch, st
                              [&](auto width, const std::ptrdiff_t* idx, int n_valid) {
     constexpr int W = decltype(width)::value;
     const GivenGradient<S, W> residual{grad_y, n_steps, nullptr, idx, d};
-    sensitivity_group<S, W>(spec, params, idx, n_valid, n_steps, S(dt), residual,
-                            [&](int j) { return grad_params + idx[j] * P; });
+    with_dims(d, [&](auto dims) {
+      sensitivity_group<S, W, decltype(dims)::value>(spec, params, idx, n_valid, n_steps, S(dt), residual,
+                                                     [&](int j) { return grad_params + idx[j] * P; });
+    });
   });
 }
 
@@ -198,8 +239,11 @@ void dmp_trajectory_loss(const Spec& spec, const S* params, std::ptrdiff_t batch
     std::ptrdiff_t n = 0;
     for (int j = 0; j < W; ++j) n = std::max<std::ptrdiff_t>(n, lengths[idx[j]]);
     const SquaredError<S, W> residual(targets, t_max, lengths, idx, d);
-    const Lane<S, W> lane_loss = sensitivity_group<S, W>(spec, params, idx, n_valid, n, S(dt), residual,
-                                                [&](int j) { return grads + idx[j] * P; });
+    Lane<S, W> lane_loss;
+    with_dims(d, [&](auto dims) {
+      lane_loss = sensitivity_group<S, W, decltype(dims)::value>(spec, params, idx, n_valid, n, S(dt), residual,
+                                                                 [&](int j) { return grads + idx[j] * P; });
+    });
     for (int j = 0; j < n_valid; ++j) loss[idx[j]] = lane_loss[j];
   });
 }

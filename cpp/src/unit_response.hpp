@@ -13,16 +13,26 @@ namespace dmptools {
 // The DMP sensitivities (dmp.cpp), the trajectory fit (fit.cpp) and the AL-DMP basis matrix
 // (aldmp.cpp) all call this, so their gradients are the exact derivatives of the state's own
 // Euler map; torch_impl.unit_response_step is its twin. T is a lane vector or a scalar lane.
-template <class T, class Vec, class S>
-inline void unit_response_step(Vec& U, Vec& Uz, T& G, T& Gz, const Vec& phi, const T& step, S az, S bz) {
-  for (std::size_t k = 0; k < U.size(); ++k) {
-    const T u = U[k];
-    U[k] = u + step * Uz[k];
-    Uz[k] += step * (az * (-bz * u - Uz[k]) + phi[k]);
-  }
+// One basis function's pair (U_k, Uz_k); loops that fuse other work per basis function call it.
+template <class T, class S>
+inline void unit_response_k(T& U, T& Uz, const T& phi, const T& step, S az, S bz) {
+  const T u_next = U + step * Uz;  // computed, not copied: a copy of a lane vector through the
+  Uz += step * (az * (-bz * U - Uz) + phi);  // stack can cost a failed store forward per step
+  U = u_next;
+}
+
+// The goal's pair (G, Gz).
+template <class T, class S>
+inline void unit_response_goal(T& G, T& Gz, const T& step, S az, S bz) {
   const T G_next = G + step * Gz;
   Gz += step * az * (bz * (S(1) - G) - Gz);
   G = G_next;
+}
+
+template <class T, class Vec, class S>
+inline void unit_response_step(Vec& U, Vec& Uz, T& G, T& Gz, const Vec& phi, const T& step, S az, S bz) {
+  for (std::size_t k = 0; k < U.size(); ++k) unit_response_k(U[k], Uz[k], phi[k], step, az, bz);
+  unit_response_goal(G, Gz, step, az, bz);
 }
 
 }  // namespace dmptools
