@@ -81,8 +81,9 @@ def test_a_preview_may_not_replace_the_dataset(tmp_path):
 
 
 _WRITER = """
-import sys, time
+import signal, sys, time
 from dmptools.fileio import atomic_file, clean_exit_on_signals
+signal.signal(signal.SIGHUP, signal.SIG_DFL)  # as from a terminal, even if the suite runs under nohup
 clean_exit_on_signals()
 with atomic_file(sys.argv[1]) as f:
     f.write(b"new, half written")

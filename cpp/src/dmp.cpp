@@ -37,26 +37,43 @@ struct DmpLanes {
     inv_tau = tau.inverse();
     step = dt * inv_tau;
   }
-
-  // sum_k w_lk v_k for lane vectors v.
-  V dot_w(int l, const V* v) const { return lane_dot(w.data() + l * N, v, N); }
 };
 
-template <class S, int W>
+// Calls body(std::integral_constant<int, D>) with D = d for the planar case, else D = 0.
+template <class Body>
+void with_dims(int d, Body&& body) {
+  if (d == 2)
+    body(std::integral_constant<int, 2>{});
+  else
+    body(std::integral_constant<int, 0>{});
+}
+
+// D > 0 fixes the dimensions at compile time (see sensitivity_group), D = 0 takes them from the spec.
+template <class S, int W, int D>
 void rollout_group(const Spec& spec, const S* params, const std::ptrdiff_t* idx, int n_valid,
                    std::ptrdiff_t n_steps, S dt, S* y_out, S* yd_out, S* ydd_out) {
   using V = Lane<S, W>;
   const S az = S(spec.alpha_z), bz = S(spec.beta_z), ax = S(spec.alpha_x);
   const DmpLanes<S, W> q(spec, params, idx, dt);
-  const int d = q.d;
+  const int d = D > 0 ? D : q.d, N = q.N;
   Basis<S, W> basis(spec);
-  LaneVec<S, W> phi(q.N), y(q.y0), z(d, V::Zero());
+  LaneVec<S, W> y(q.y0), z(d, V::Zero());
+  std::array<V, (D > 0 ? D : 1)> f_fixed;  // sum_k w_lk phi_k, in registers when D > 0
+  LaneVec<S, W> f_dyn(D > 0 ? 0 : d);
+  auto f = [&](int l) -> V& {
+    if constexpr (D > 0) return f_fixed[l]; else return f_dyn[l];
+  };
   const V decay = S(1) - ax * q.step;  // (2.3): x_{i+1} = x_i (1 - alpha_x dt / tau)
   V x = V::Ones();
   for (std::ptrdiff_t i = 0; i < n_steps; ++i) {
-    basis.eval(x, phi.data());
+    basis.prepare(x, false);
+    for (int l = 0; l < d; ++l) f(l) = V::Zero();
+    for (int k = 0; k < N; ++k) {
+      const V phi = basis.phi(k);
+      for (int l = 0; l < d; ++l) f(l) += q.w[l * N + k] * phi;
+    }
     for (int l = 0; l < d; ++l) {
-      const V zdot = (az * (bz * (q.g[l] - y[l]) - z[l]) + q.a[l] * q.dot_w(l, phi.data())) * q.inv_tau;  // (2.1)
+      const V zdot = (az * (bz * (q.g[l] - y[l]) - z[l]) + q.a[l] * f(l)) * q.inv_tau;  // (2.1)
       for (int j = 0; j < n_valid; ++j) {
         const std::ptrdiff_t o = (idx[j] * n_steps + i) * d + l;
         y_out[o] = y[l][j];
@@ -172,15 +189,6 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
   return loss;
 }
 
-// Calls body(std::integral_constant<int, D>) with D = d for the planar case, else D = 0.
-template <class Body>
-void with_dims(int d, Body&& body) {
-  if (d == 2)
-    body(std::integral_constant<int, 2>{});
-  else
-    body(std::integral_constant<int, 0>{});
-}
-
 double work_per_sample(const Spec& spec, std::ptrdiff_t n_steps) {
   return double(n_steps) * (12.0 * spec.n_basis() + 8.0 * spec.n_dims * spec.n_basis());
 }
@@ -196,8 +204,10 @@ void dmp_rollout(const Spec& spec, const S* params, std::ptrdiff_t batch, std::p
   check_dmp_params(spec, params, batch);
   run_lanes<lane_width<S>()>(batch, nullptr, threads, work_per_sample(spec, n_steps) / 4,
                              [&](auto width, const std::ptrdiff_t* idx, int n_valid) {
-                               rollout_group<S, decltype(width)::value>(spec, params, idx, n_valid, n_steps, S(dt),
-                                                                        y, yd, ydd);
+                               with_dims(spec.n_dims, [&](auto dims) {
+                                 rollout_group<S, decltype(width)::value, decltype(dims)::value>(
+                                     spec, params, idx, n_valid, n_steps, S(dt), y, yd, ydd);
+                               });
                              });
 }
 
