@@ -240,3 +240,17 @@ def test_the_lean_benchmark_baseline_computes_the_same_loss_and_gradient(scale_f
     ref_loss, ref_grad = _loss_and_grad(spec, p, targets, lengths, "cpp")
     torch.testing.assert_close(loss.detach(), ref_loss, rtol=1e-10, atol=0)
     torch.testing.assert_close(q.grad, ref_grad, rtol=1e-7, atol=1e-7 * ref_grad.abs().max().item())
+
+
+@pytest.mark.parametrize("n_dims", [1, 3])
+def test_other_dimension_counts_take_the_general_kernel_and_stay_exact(n_dims):
+    """The kernels fix d = 2 at compile time; every other count runs the general path."""
+    spec = DMP(n_dims=n_dims, n_basis=6, dt=0.02)
+    p = random_dmp_params(spec, 3, T, 11).requires_grad_()
+    targets = 10 * torch.randn(3, T, n_dims, generator=torch.Generator().manual_seed(12), dtype=torch.float64)
+    lengths = torch.tensor([T, 23, 9])
+    f = lambda q: ops.dmp_trajectory_loss(q, targets, spec, lengths, reduction="none")
+    assert gradcheck(f, (p,), eps=1e-6, atol=1e-6, rtol=1e-5)
+    assert gradcheck(lambda q: ops.dmp_rollout(q, spec, T), (p,), eps=1e-6, atol=1e-6, rtol=1e-5)
+    torch.testing.assert_close(ops.dmp_rollout(p, spec, T), ops.dmp_rollout(p, spec, T, backend="torch"),
+                               rtol=1e-10, atol=1e-10)
