@@ -328,7 +328,6 @@ void bind_dtw(py::module_& m) {
       py::arg("b_offsets").noconvert(), py::arg("band") = -1, py::arg("norm") = 1, py::arg("threads") = 0);
 }
 
-
 // The x86-64 levels this CPU runs, lowest first ("x86-64-v2", "x86-64-v3", "x86-64-v4"); empty on
 // other architectures. This file is compiled once, for the baseline, and linked into every level.
 std::vector<std::string> cpu_levels() {

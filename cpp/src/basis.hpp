@@ -26,8 +26,8 @@ class Basis {
   using V = Lane<S, W>;
 
   explicit Basis(const Spec& spec)
-      : n_(spec.n_basis()), cutoff_(S(spec.rbf_cutoff)), floor_(exp_nonpositive(V(V::Constant(-cutoff_)))), c_(n_), h_(n_),
-        r_(n_), de_(n_) {
+      : n_(spec.n_basis()), cutoff_(S(spec.rbf_cutoff)), floor_(exp_nonpositive(V(V::Constant(-cutoff_)))),
+        c_(n_), h_(n_), r_(n_), de_(n_) {
     for (int k = 0; k < n_; ++k) c_[k] = S(spec.centers[k]), h_[k] = S(spec.widths[k]);
   }
 

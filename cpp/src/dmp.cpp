@@ -1,7 +1,6 @@
 #include "dmptools/dmp.hpp"
 
 #include <algorithm>
-#include <array>
 #include <vector>
 
 #include "basis.hpp"
@@ -58,22 +57,18 @@ void rollout_group(const Spec& spec, const S* params, const std::ptrdiff_t* idx,
   const int d = D > 0 ? D : q.d, N = q.N;
   Basis<S, W> basis(spec);
   LaneVec<S, W> y(q.y0), z(d, V::Zero());
-  std::array<V, (D > 0 ? D : 1)> f_fixed;  // sum_k w_lk phi_k, in registers when D > 0
-  LaneVec<S, W> f_dyn(D > 0 ? 0 : d);
-  auto f = [&](int l) -> V& {
-    if constexpr (D > 0) return f_fixed[l]; else return f_dyn[l];
-  };
+  PerDim<S, W, D> f(d);  // sum_k w_lk phi_k
   const V decay = S(1) - ax * q.step;  // (2.3): x_{i+1} = x_i (1 - alpha_x dt / tau)
   V x = V::Ones();
   for (std::ptrdiff_t i = 0; i < n_steps; ++i) {
     basis.prepare(x, false);
-    for (int l = 0; l < d; ++l) f(l) = V::Zero();
+    for (int l = 0; l < d; ++l) f[l] = V::Zero();
     for (int k = 0; k < N; ++k) {
       const V phi = basis.phi(k);
-      for (int l = 0; l < d; ++l) f(l) += q.w[l * N + k] * phi;
+      for (int l = 0; l < d; ++l) f[l] += q.w[l * N + k] * phi;
     }
     for (int l = 0; l < d; ++l) {
-      const V zdot = (az * (bz * (q.g[l] - y[l]) - z[l]) + q.a[l] * f(l)) * q.inv_tau;  // (2.1)
+      const V zdot = (az * (bz * (q.g[l] - y[l]) - z[l]) + q.a[l] * f[l]) * q.inv_tau;  // (2.1)
       for (int j = 0; j < n_valid; ++j) {
         const std::ptrdiff_t o = (idx[j] * n_steps + i) * d + l;
         y_out[o] = y[l][j];
@@ -116,16 +111,7 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
   LaneVec<S, W> U(N, V::Zero()), Uz(N, V::Zero()), M(std::size_t(d) * N, V::Zero());
   LaneVec<S, W> y(q.y0), z(d, V::Zero()), y_tau(d, V::Zero()), z_tau(d, V::Zero()), e(d);
   LaneVec<S, W> eG(d, V::Zero()), e_sum(d, V::Zero());
-  // sum_k w_lk phi_k and sum_k w_lk dphi_k, kept in registers when D > 0
-  std::array<V, (D > 0 ? D : 1)> f_fixed, ft_fixed;
-  LaneVec<S, W> f_dyn(D > 0 ? 0 : d), ft_dyn(D > 0 ? 0 : d);
-  auto f = [&](int l) -> V& {
-    if constexpr (D > 0) return f_fixed[l]; else return f_dyn[l];
-  };
-  auto ft = [&](int l) -> V& {
-    if constexpr (D > 0) return ft_fixed[l]; else return ft_dyn[l];
-  };
-
+  PerDim<S, W, D> f(d), ft(d);  // sum_k w_lk phi_k and sum_k w_lk dphi_k
   V x = V::Ones(), x_tau = V::Zero(), G = V::Zero(), Gz = V::Zero(), e_tau = V::Zero(), loss = V::Zero();
   const V decay = S(1) - ax * step;
   for (std::ptrdiff_t i = 0;; ++i) {
@@ -142,20 +128,20 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
     }
 
     basis.prepare(x, true);
-    for (int l = 0; l < d; ++l) f(l) = V::Zero(), ft(l) = V::Zero();
+    for (int l = 0; l < d; ++l) f[l] = V::Zero(), ft[l] = V::Zero();
     for (int k = 0; k < N; ++k) {
       const V phi = basis.phi(k), dphi = basis.dphi(k, phi);
       for (int l = 0; l < d; ++l) {
         const V& w = q.w[l * N + k];
         M[l * N + k] += e[l] * U[k];  // with the sensitivity of sample i, before it moves on
-        f(l) += w * phi;
-        ft(l) += w * dphi;
+        f[l] += w * phi;
+        ft[l] += w * dphi;
       }
       unit_response_k(U[k], Uz[k], phi, step, az, bz);  // to w_k: (2.43)-(2.45)
     }
     for (int l = 0; l < d; ++l) {
-      const V f_tau = ft(l) * x_tau;
-      const V zdot = (az * (bz * (q.g[l] - y[l]) - z[l]) + q.a[l] * f(l)) * inv_tau;
+      const V f_tau = ft[l] * x_tau;
+      const V zdot = (az * (bz * (q.g[l] - y[l]) - z[l]) + q.a[l] * f[l]) * inv_tau;
       // d/dtau: (2.54)-(2.55)
       const V z_tau_next = z_tau[l] + step * (az * (-bz * y_tau[l] - z_tau[l]) + q.a[l] * f_tau - zdot);
       y_tau[l] += step * (z_tau[l] - inv_tau * z[l]);

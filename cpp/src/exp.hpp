@@ -43,53 +43,47 @@ struct InverseFactorials {
 };
 inline constexpr InverseFactorials kInverseFactorials{};
 
+// The arithmetic, in place, for a scalar S (VB: its bit pattern) or a GCC / Clang vector of
+// them; x must already be clamped at ExpTraits::lowest. (In place: a vector type passed or
+// returned by value makes GCC warn of the ABI on the levels without that vector width.)
+template <class S, class VS, class VB>
+inline void exp_clamped(VS& x) {
+  using T = ExpTraits<S>;
+  const VS t = x * S(1.4426950408889634074) + S(T::shift);  // n in the low mantissa bits
+  const VS n = t - S(T::shift);
+  const VS f = (x - n * S(0.693145751953125)) - n * S(1.42860682030941723212e-6);
+  VS p = f * S(kInverseFactorials.c[T::degree]) + S(kInverseFactorials.c[T::degree - 1]);
+  for (int k = T::degree - 2; k >= 0; --k) p = p * f + S(kInverseFactorials.c[k]);  // Horner, 1 / k!
+  const auto shift_bits = __builtin_bit_cast(typename T::Bits, S(T::shift));
+  const VB scale_bits = (__builtin_bit_cast(VB, t) - (shift_bits - T::bias)) << T::mantissa;
+  x = p * __builtin_bit_cast(VS, scale_bits);
+}
+
 template <class S>
 inline S exp_nonpositive(S x) {
   using T = ExpTraits<S>;
-  using Bits = typename T::Bits;
-  x = x < S(T::lowest) ? S(T::lowest) : x;
-  const S t = x * S(1.4426950408889634074) + S(T::shift);  // n in the low mantissa bits
-  const S n = t - S(T::shift);
-  const S f = (x - n * S(0.693145751953125)) - n * S(1.42860682030941723212e-6);
-  S p = S(kInverseFactorials.c[T::degree]);  // Horner on the Taylor coefficients 1 / k!
-  for (int k = T::degree - 1; k >= 0; --k) p = p * f + S(kInverseFactorials.c[k]);
-  Bits bits, shift_bits;
-  const S shift = S(T::shift);
-  std::memcpy(&bits, &t, sizeof(S));
-  std::memcpy(&shift_bits, &shift, sizeof(S));
-  const Bits scale_bits = (bits - shift_bits + T::bias) << T::mantissa;
-  S scale;
-  std::memcpy(&scale, &scale_bits, sizeof(S));
-  return p * scale;
+  S e = x < S(T::lowest) ? S(T::lowest) : x;
+  exp_clamped<S, S, typename T::Bits>(e);
+  return e;
 }
 
-// The same arithmetic on W lanes at once, in GCC / Clang vector types (lowered to the target's
-// registers: four SSE2 or two AVX2 operations for 8 doubles), since the bit manipulation of 2^n
-// does not auto-vectorise through Eigen arrays.
+// W lanes at once in vector types (lowered to the target's registers: four SSE2 or two AVX2
+// operations for 8 doubles), since the bit manipulation of 2^n does not auto-vectorise through
+// Eigen arrays. The clamp is Eigen's (a vector max; the vector-type comparison compiled to
+// scalar code).
 template <class S, int W>
 inline Lane<S, W> exp_nonpositive(const Lane<S, W>& x) {
   Lane<S, W> out;
   if constexpr (W == 1) {
     out[0] = exp_nonpositive(x[0]);
   } else {
-    using T = ExpTraits<S>;
-    using Bits = typename T::Bits;
     typedef S VS __attribute__((vector_size(sizeof(S) * W)));
-    typedef Bits VB __attribute__((vector_size(sizeof(S) * W)));
-    const Lane<S, W> clamped = x.max(S(T::lowest));
+    typedef typename ExpTraits<S>::Bits VB __attribute__((vector_size(sizeof(S) * W)));
+    const Lane<S, W> clamped = x.max(S(ExpTraits<S>::lowest));
     VS v;
     std::memcpy(&v, clamped.data(), sizeof v);
-    const VS t = v * S(1.4426950408889634074) + S(T::shift);
-    const VS n = t - S(T::shift);
-    const VS f = (v - n * S(0.693145751953125)) - n * S(1.42860682030941723212e-6);
-    VS p = f * S(kInverseFactorials.c[T::degree]) + S(kInverseFactorials.c[T::degree - 1]);
-    for (int k = T::degree - 2; k >= 0; --k) p = p * f + S(kInverseFactorials.c[k]);
-    const S shift = S(T::shift);
-    Bits shift_bits;
-    std::memcpy(&shift_bits, &shift, sizeof(S));
-    const VB scale_bits = ((VB)t - (shift_bits - T::bias)) << T::mantissa;
-    p *= (VS)scale_bits;
-    std::memcpy(out.data(), &p, sizeof p);
+    exp_clamped<S, VS, VB>(v);
+    std::memcpy(out.data(), &v, sizeof v);
   }
   return out;
 }

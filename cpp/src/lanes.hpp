@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <vector>
 
 namespace dmptools {
@@ -19,6 +20,21 @@ using Lane = Eigen::Array<S, W, 1>;
 
 template <class S, int W>
 using LaneVec = std::vector<Lane<S, W>, Eigen::aligned_allocator<Lane<S, W>>>;
+
+// One lane vector per dimension: on the stack when the count D is fixed at compile time (the
+// compiler then keeps them in registers), else d of them on the heap (D = 0).
+template <class S, int W, int D>
+class PerDim {
+ public:
+  explicit PerDim(int d) : dyn_(D > 0 ? 0 : d) {}
+  Lane<S, W>& operator[](int l) {
+    if constexpr (D > 0) return fixed_[l]; else return dyn_[l];
+  }
+
+ private:
+  std::array<Lane<S, W>, (D > 0 ? D : 1)> fixed_;
+  LaneVec<S, W> dyn_;
+};
 
 // sum_k a_k and sum_k a_k b_k over n lane vectors with four partial sums, ((s0 + s1) + (s2 + s3)):
 // a single accumulator makes the sum a chain of n dependent additions, each waiting for the last
