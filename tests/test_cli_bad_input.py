@@ -162,6 +162,8 @@ CASES = {
     "PCA file without components": (GPR, "pca-no-components", 1, "pca.npz lacks 'components'"),
     "latent space of a newer version": (GPR, "latent-v2", 1, "latent-space format version 2"),
     "bad autoencoder with two workers": (RL + ["--jobs", "2"], "ae-pickle", 1, "ae-tanh.pt is not a readable"),
+    "the same run twice": (["eval", "compare", "run", "./run", "--data", "d.npz", "--out", "c"], None, 1,
+                           "compare: run given more than once; compare different runs"),
     "digit dataset given to throw-rl rl": (["throw-rl", "rl", "--data", "d.npz", "--latent", "lat", "--out", "o",
                                             "--runs", "1", "--max-rollouts", "2", "--jobs", "2"], None, 1,
                                            "holds format 'dmptools-digits', expected 'dmptools-throwing'"),
@@ -229,3 +231,47 @@ def test_a_full_disk_when_the_preview_is_written_is_one_line_and_keeps_the_old_p
     assert f"cannot write {tmp_path / 'p.png'}: No space left on device (the dataset was written)" in r.output
     assert "Traceback" not in r.output
     assert (tmp_path / "x.npz").is_file() and (tmp_path / "p.png").read_bytes() == b"old preview"
+
+
+# Every command that writes, on a disk that fills up at its first write: one line naming the
+# problem, exit 1, no temporary file left, and every file that was there before unchanged.
+FULL_DISK = {
+    "gen-data digits": ["gen-data", "digits", "--n-per-digit", "1", "--out", "d.npz"],
+    "gen-data throwing": ["gen-data", "throwing", "--per-metre", "2", "--out", "t.npz"],
+    "train": ["train", "--data", "d.npz", "--model", "cimednet", "--epochs", "1", "--out", "run2"],
+    "eval run": ["eval", "run", "run", "--data", "d.npz"],
+    "eval compare": ["eval", "compare", "run", "run-b", "--data", "d.npz", "--out", "cmp"],
+    "eval predict": ["eval", "predict", "x.png", "--run", "run", "--out", "p"],
+    "throw-rl latent": ["throw-rl", "latent", "--data", "t.npz", "--out", "lat", "--epochs", "2"],
+    "throw-rl gpr": GPR,
+}
+
+
+@pytest.mark.parametrize("case", list(FULL_DISK))
+def test_a_full_disk_is_one_line_and_keeps_every_old_file(files, tmp_path, monkeypatch, case):
+    import errno
+
+    import dmptools.fileio
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    for name in ("d.npz", "t.npz"):
+        shutil.copy(files / name, tmp_path / name)
+    for name in ("run", "lat"):
+        shutil.copytree(files / name, tmp_path / name)
+    shutil.copytree(files / "run", tmp_path / "run-b")
+    digit = np.full((60, 60), 255, np.uint8)
+    digit[15:45, 28:32] = 0
+    cv2.imwrite(str(tmp_path / "x.png"), digit)
+    before = _listing(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(dmptools.fileio.os, "fsync", full)
+    result = CliRunner().invoke(app, FULL_DISK[case])
+    assert isinstance(result.exception, SystemExit), f"{case}: {result.exception!r} escaped"
+    assert result.exit_code == 1, result.output
+    text = " ".join(result.output.replace("│", " ").split())
+    assert "No space left on device" in text and "Traceback" not in result.output, text
+    after = _listing(tmp_path)
+    assert not [p for p in after if p.endswith(".tmp")], f"{case} left temporaries"
+    assert {k: after.get(k) for k in before} == before, f"{case} changed a file that was there"

@@ -184,6 +184,10 @@ def compare_runs(run_dirs: Sequence[str | os.PathLike], data_path: str | os.Path
     one-way ANOVA with Tukey's HSD. Written as compare.md and compare.json into ``out``."""
     if len(run_dirs) < 2:
         raise EvaluationError("compare needs at least two runs")
+    resolved = [Path(r).resolve() for r in run_dirs]
+    twice = sorted({str(r) for r, p in zip(run_dirs, resolved) if resolved.count(p) > 1})
+    if twice:
+        raise EvaluationError(f"compare: {', '.join(twice)} given more than once; compare different runs")
     check_parallel("threads", threads, EvaluationError, zero_ok=True)
     data_path = Path(data_path)
     data = load_dataset(data_path)
