@@ -169,6 +169,13 @@ def writable_dir(path: str | os.PathLike, error: type[Exception] = ValueError) -
     return path
 
 
+def write_atomic(path: str | os.PathLike, data: bytes | str) -> Path:
+    """``data`` (text as UTF-8) written to ``path`` through :func:`atomic_file`."""
+    with atomic_file(path) as f:
+        f.write(data.encode() if isinstance(data, str) else data)
+    return Path(path)
+
+
 def save_figure(fig, path: str | os.PathLike) -> Path:
     """A matplotlib figure written as PNG, atomically."""
     buf = io.BytesIO()

@@ -17,14 +17,9 @@ from dmptools.digits.dataset import load_dataset
 from dmptools.evaluation import figures, legibility, realwriting
 from dmptools.evaluation.evaluate import Evaluation, EvaluationError, evaluate
 from dmptools.evaluation.stats import anova_tukey, format_p, paired_t_test, repeated_anova, summarize, t_test
-from dmptools.fileio import atomic_file, file_sha256, writable_dir
+from dmptools.fileio import file_sha256, writable_dir, write_atomic
 from dmptools.parallel import check_parallel
 from dmptools.training.run import load_run
-
-
-def _write_text(path: Path, text: str) -> None:
-    with atomic_file(path) as f:
-        f.write(text.encode())
 
 
 @contextmanager
@@ -112,16 +107,16 @@ def _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, th
         by_size[int(size)] = e
     if by_size:
         summary["sizes"] = {str(s): summarize(e.errors)["overall"] for s, e in by_size.items()}
-    _write_text(out / "errors.csv", errors_csv(ev, baseline=baseline))
+    write_atomic(out / "errors.csv", errors_csv(ev, baseline=baseline))
     if by_size:
-        _write_text(out / "sizes.csv", "".join(errors_csv(e, s) if i == 0 else errors_csv(e, s).split("\n", 1)[1]
+        write_atomic(out / "sizes.csv", "".join(errors_csv(e, s) if i == 0 else errors_csv(e, s).split("\n", 1)[1]
                                                for i, (s, e) in enumerate(by_size.items())))
         figures.write_png(figures.grid([[figures.overlay_tile(e.images[i], *e.drawn(i))
                                          for i in range(min(6, len(e.index)))] for e in by_size.values()]),
                           out / "sizes.png")
     figures.write_png(overlay(ev), out / "overlay.png")
-    _write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-    _write_text(out / "report.md", report_md(summary))
+    write_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    write_atomic(out / "report.md", report_md(summary))
     summary["out"] = str(out)
     return summary
 
@@ -205,8 +200,8 @@ def compare_runs(run_dirs: Sequence[str | os.PathLike], data_path: str | os.Path
             test = repeated_anova(errors) if paired else anova_tukey(errors)
         result = {"dataset": str(data_path.resolve()), "split": split, "runs": dict(zip(names, map(str, run_dirs))),
                   "errors": {k: summarize(v)["overall"] for k, v in errors.items()}, "test": test}
-        _write_text(out / "compare.json", json.dumps(result, indent=2) + "\n")
-        _write_text(out / "compare.md", compare_md(result))
+        write_atomic(out / "compare.json", json.dumps(result, indent=2) + "\n")
+        write_atomic(out / "compare.md", compare_md(result))
     result["out"] = str(out)
     return result
 

@@ -14,7 +14,7 @@ from dmptools.experiments import chapter2, chapter3, realwriting
 from dmptools.experiments.configs import SCALES, Scale
 from dmptools.experiments.runner import ReproduceError, Step, run_plan, step_seconds
 from dmptools.experiments.sections import Experiment, Section
-from dmptools.fileio import atomic_file, folder_lock, writable_dir
+from dmptools.fileio import folder_lock, writable_dir, write_atomic
 from dmptools.parallel import check_parallel
 
 __all__ = ["EXPERIMENTS", "SCALES", "ReproduceError", "default_amnist", "plan", "reproduce", "settings"]
@@ -113,15 +113,13 @@ def reproduce(out: str | os.PathLike, scale: str = "demo", only: Sequence[str] =
         sections = {n: EXPERIMENTS[n].report(results, sc, ctx) for n in chosen}
         seconds = step_seconds(out, [s.name for s in steps])
         text = report_md(scale, sections, skipped, seeds)
-        with atomic_file(out / "report.md") as f:
-            f.write(text.encode())
+        write_atomic(out / "report.md", text)
         summary = {"scale": scale, "seeds": seeds, "commit": _commit(), "seeds_per_cell": _seeds_per_cell(sc),
                    "experiments": {n: {"held": s.held, "claim": s.claim,
                                        "checks": [_plain(asdict(c)) for c in s.checks]} for n, s in sections.items()},
                    "skipped": skipped, "step_seconds": seconds, "compute_hours": round(sum(seconds.values()) / 3600, 2),
                    "wall_seconds_this_call": round(time.time() - t0, 1)}
-        with atomic_file(out / "report.json") as f:
-            f.write((json.dumps(summary, indent=2) + "\n").encode())
+        write_atomic(out / "report.json", json.dumps(summary, indent=2) + "\n")
     return out / "report.md"
 
 

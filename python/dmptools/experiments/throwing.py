@@ -22,17 +22,12 @@ import torch
 
 from dmptools.experiments.configs import GPR, RL, Augment, Latent
 from dmptools.experiments.published import TABLE_3_1, TABLE_3_2
-from dmptools.fileio import atomic_file, save_figure, writable_dir
+from dmptools.fileio import save_figure, writable_dir, write_atomic
 from dmptools.parallel import check_parallel, stop_workers
 from dmptools.throwing.dataset import load_dataset
 from dmptools.throwing.latent import fit_autoencoder, fit_pca, latent_space_files, reproduction_errors
 
 NAMES = {"ae-tanh": "AE", "pca": "PCA", "ae-linear": "AE with linear activation functions"}
-
-
-def _write(path: Path, data: bytes) -> None:
-    with atomic_file(path) as f:
-        f.write(data)
 
 
 def latent_experiment(data_path: str | os.PathLike, out: str | os.PathLike, config: Latent = Latent(),
@@ -56,20 +51,20 @@ def latent_experiment(data_path: str | os.PathLike, out: str | os.PathLike, conf
                  "published": TABLE_3_1[k]} for k, e in errors.items()}
     result = {"dataset": str(Path(data_path).resolve()), "n_train": len(train), "n_val": len(val),
               "epochs": epochs, "patience": patience, "seed": seed, "table_3_1": table}
-    _write(out / "latent.json", (json.dumps(result, indent=2) + "\n").encode())
+    write_atomic(out / "latent.json", (json.dumps(result, indent=2) + "\n").encode())
     lines = ["# Reproduction errors of the latent spaces (Table 3.1)", "",
              f"Test split: {len(test)} throws; eq. (3.32), mean ± std over the test DMPs, joint space.", "",
              *latent_table(table)]
-    _write(out / "latent.md", ("\n".join(lines) + "\n\n![latent space](latent.png)\n").encode())
+    write_atomic(out / "latent.md", ("\n".join(lines) + "\n\n![latent space](latent.png)\n").encode())
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["test_index", "distance", "height", *(f"error_{k}_rad" for k in errors)])
     targets = data.targets[data.split == 2]
     for i in range(len(test)):
         w.writerow([i, f"{targets[i, 0]:.4f}", f"{targets[i, 1]:.4f}", *(f"{errors[k][i]:.6g}" for k in errors)])
-    _write(out / "latent.csv", buf.getvalue().encode())
+    write_atomic(out / "latent.csv", buf.getvalue().encode())
     for name, content in latent_space_files(spaces).items():
-        _write(out / name, content)
+        write_atomic(out / name, content)
     _latent_figure(spaces["ae-tanh"].encode(P), data.targets[:, 0], out / "latent.png")
     return result
 
@@ -115,20 +110,20 @@ def gpr_table_experiment(latent_dir: str | os.PathLike, out: str | os.PathLike, 
     table = {k: {"mean_m": float(v["errors"].mean()), "std_m": float(v["errors"].std(ddof=1)),
                  "n_test": int(len(v["errors"])), "n_train": v["n_train"], "kernel": v["kernel"],
                  "published": TABLE_3_2[k]} for k, v in res.items()}
-    _write(out / "gpr.json", (json.dumps({"latent": str(Path(latent_dir).resolve()), "seed": seed,
+    write_atomic(out / "gpr.json", (json.dumps({"latent": str(Path(latent_dir).resolve()), "seed": seed,
                                            "table_3_2": table}, indent=2) + "\n").encode())
     lines = ["# GPR throwing errors (Table 3.2)", "",
              "Distance between the target and the closest point of the simulated ball flight, m; "
              f"{n_test} x {n_test} test targets.",
              "", *gpr_table(table)]
-    _write(out / "gpr.md", ("\n".join(lines) + "\n\n![errors](gpr.png)\n").encode())
+    write_atomic(out / "gpr.md", ("\n".join(lines) + "\n\n![errors](gpr.png)\n").encode())
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     test = next(iter(res.values()))["test"]
     w.writerow(["distance", "height", *(f"error_{k}_m" for k in res)])
     for i in range(len(test)):
         w.writerow([f"{test[i, 0]:.4f}", f"{test[i, 1]:.4f}", *(f"{res[k]['errors'][i]:.6g}" for k in res)])
-    _write(out / "gpr.csv", buf.getvalue().encode())
+    write_atomic(out / "gpr.csv", buf.getvalue().encode())
     _gpr_figure(res, out / "gpr.png")
     return table
 
@@ -263,7 +258,7 @@ def rl_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, o
     for space, ti, run, misses, _ in results:
         for i, m in enumerate(misses):
             w.writerow([space, *RL_TARGETS[ti], run, i + 1, f"{m:.6g}"])
-    _write(out / "rl.csv", buf.getvalue().encode())
+    write_atomic(out / "rl.csv", buf.getvalue().encode())
     summary = {}
     for space in RL_SIGMA:
         hits = [h if h is not None else max_rollouts for s, _, _, _, h in results if s == space]
@@ -271,13 +266,13 @@ def rl_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, o
         summary[space] = {"rollouts_to_first_hit_mean": float(np.mean(hits)), "std": float(np.std(hits, ddof=1))
                           if len(hits) > 1 else 0.0, "hit_share": n_hit / len(hits), "sessions": len(hits),
                           "first_hits": hits}
-    _write(out / "rl.json", (json.dumps({"targets": RL_TARGETS, "runs": runs, "max_rollouts": max_rollouts,
+    write_atomic(out / "rl.json", (json.dumps({"targets": RL_TARGETS, "runs": runs, "max_rollouts": max_rollouts,
                                           "seed": config.seed, "sigma": RL_SIGMA, "summary": summary},
                                          indent=2) + "\n").encode())
     lines = ["# Reinforcement learning in the three spaces (Figs. 3.9, 3.10)", "",
              f"{len(RL_TARGETS)} targets x {runs} sessions per space, at most {max_rollouts} rollouts; a hit is a "
              "miss under 2 cm (sessions without a hit count as the maximum).", "", *rl_table(summary)]
-    _write(out / "rl.md", ("\n".join(lines) + "\n\n![convergence](rl.png)\n").encode())
+    write_atomic(out / "rl.md", ("\n".join(lines) + "\n\n![convergence](rl.png)\n").encode())
     _rl_figure(results, max_rollouts, summary, out / "rl.png")
     return summary
 
@@ -349,18 +344,18 @@ def augmentation_experiment(data_path: str | os.PathLike, latent_dir: str | os.P
     for space, rep, misses in results:
         for i, m in enumerate(misses):
             w.writerow([space, rep, i + 1, f"{m:.6g}"])
-    _write(out / "aug.csv", buf.getvalue().encode())
+    write_atomic(out / "aug.csv", buf.getvalue().encode())
     curves = {s: np.array([m for sp, _, m in results if sp == s]) for s in RL_SIGMA}
     tail, first = max(1, additions // 5), min(10, additions)
     summary = {s: {"first_10_mean_m": float(c[:, :first].mean()), "first_n": first,
                    "last_mean_m": float(c[:, -tail:].mean()), "last_n": tail, "repetitions": len(c),
                    "last_by_repetition": c[:, -tail:].mean(1).tolist()} for s, c in curves.items()}
-    _write(out / "aug.json", (json.dumps({"repetitions": repetitions, "additions": additions, "seed": config.seed,
+    write_atomic(out / "aug.json", (json.dumps({"repetitions": repetitions, "additions": additions, "seed": config.seed,
                                           "summary": summary}, indent=2) + "\n").encode())
     lines = ["# Incremental dataset augmentation (Algorithm 3.1, Fig. 3.14)", "",
              f"{repetitions} repetitions per space, 4 initial throws, {additions} random targets each.", "",
              *augment_table(summary)]
-    _write(out / "aug.md", ("\n".join(lines) + "\n\n![augmentation](aug.png)\n").encode())
+    write_atomic(out / "aug.md", ("\n".join(lines) + "\n\n![augmentation](aug.png)\n").encode())
     _aug_figure(curves, out / "aug.png")
     return summary
 

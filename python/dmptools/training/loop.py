@@ -26,14 +26,14 @@ import torch
 import dmptools
 from dmptools import nets
 from dmptools.digits.dataset import load_dataset
-from dmptools.fileio import file_sha256, folder_lock
+from dmptools.fileio import file_sha256, folder_lock, write_atomic
 from dmptools.training.checkpoint import CheckpointError, load_checkpoint, load_weights, save_checkpoint
 from dmptools.training.config import TrainConfig
 from dmptools.training.data import TrainingData
 from dmptools.training.distributed import World, setup, teardown
 from dmptools.training.losses import sample_errors_px, sample_losses
 from dmptools.training.rundir import (RUN_FORMAT, RUN_VERSION, RunError, check_run_dir, plain,
-                                       read_run_config, write_metrics, write_text_atomic)
+                                       read_run_config, write_metrics)
 
 RUNTIME_OPTIONS = ("device", "threads")  # may differ on resume: they do not change what is computed
 
@@ -160,8 +160,8 @@ class _Loop:
             "classifier_val_accuracy": getattr(self, "classifier_accuracy", None),
             "world_size": self.world.size, "dmptools": dmptools.__version__, "torch": torch.__version__,
         }
-        write_text_atomic(self.out / "config.json", json.dumps(doc, indent=2) + "\n")
-        write_text_atomic(self.out / "excluded.json", json.dumps({"indices": self.data.excluded.tolist()}) + "\n")
+        write_atomic(self.out / "config.json", json.dumps(doc, indent=2) + "\n")
+        write_atomic(self.out / "excluded.json", json.dumps({"indices": self.data.excluded.tolist()}) + "\n")
 
     def _optimizer(self) -> torch.optim.Optimizer:
         return torch.optim.Adam([p for p in self.model.parameters() if p.requires_grad], lr=self.config.lr)
@@ -261,7 +261,7 @@ class _Loop:
                    "seconds": time.perf_counter() - start}
         if self.world.main:
             self._plot()
-            write_text_atomic(self.out / "summary.json", json.dumps(summary, indent=2) + "\n")
+            write_atomic(self.out / "summary.json", json.dumps(summary, indent=2) + "\n")
         return summary
 
     def _plot(self) -> None:

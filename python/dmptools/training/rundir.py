@@ -8,7 +8,7 @@ import io
 import json
 from pathlib import Path
 
-from dmptools.fileio import atomic_file, parse_json, writable_dir
+from dmptools.fileio import parse_json, writable_dir, write_atomic
 
 RUN_FORMAT = "dmptools-run"
 RUN_VERSION = 1
@@ -24,18 +24,13 @@ def plain(value):
     return json.loads(json.dumps(value))
 
 
-def write_text_atomic(path: Path, text: str) -> None:
-    with atomic_file(path) as f:
-        f.write(text.encode())
-
-
 def write_metrics(path: Path, rows: list[dict]) -> None:
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=METRICS, lineterminator="\n")
     w.writeheader()
     for r in rows:
         w.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in r.items()})
-    write_text_atomic(path, buf.getvalue())
+    write_atomic(path, buf.getvalue())
 
 
 def check_run_dir(out: Path, resume: bool) -> None:
