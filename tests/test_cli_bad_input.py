@@ -80,6 +80,23 @@ def _setup(case: str, w: Path) -> None:
     """Makes the damaged files a case reads, inside the working folder ``w``."""
     if case == "huge-npz":
         _huge_npz(w / "huge.npz", w / "d.npz")
+    elif case == "config-png":
+        shutil.copy(w / "x.png", w / "config.png")
+    elif case == "noisy-blank":
+        rng = np.random.default_rng(0)
+        cv2.imwrite(str(w / "noisy.png"), np.clip(200 + rng.normal(0, 6, (60, 60)), 0, 255).astype(np.uint8))
+    elif case == "hdr":  # a Radiance header declaring 9000 x 9000 px: OpenCV would decode it before any check
+        (w / "big.hdr").write_bytes(b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 9000 +X 9000\n")
+    elif case == "linked-output":
+        (w / "precious.txt").write_text("keep me")
+        (w / "gpr-out").mkdir()
+        (w / "gpr-out" / "gpr.json").symlink_to(w / "precious.txt")
+    elif case == "arm-field":
+        with np.load(w / "t.npz") as z:
+            arrays = {k: z[k] for k in z.files}
+        doc = json.loads(arrays["manifest"].tobytes())
+        doc["arm"]["elbow_colour"] = "red"
+        np.savez(w / "t.npz", **{**arrays, "manifest": np.frombuffer(json.dumps(doc).encode(), np.uint8)})
     elif case == "giant-png":
         (w / "giant.png").write_bytes(_png_header(100_000, 100_000))
     elif case == "blank-png":
@@ -162,6 +179,19 @@ CASES = {
     "PCA file without components": (GPR, "pca-no-components", 1, "pca.npz lacks 'components'"),
     "latent space of a newer version": (GPR, "latent-v2", 1, "latent-space format version 2"),
     "bad autoencoder with two workers": (RL + ["--jobs", "2"], "ae-pickle", 1, "ae-tanh.pt is not a readable"),
+    "predict --out . over its input": (["eval", "predict", "x.png", "--run", "run", "--out", "."], None, 1,
+                                       r"x.png would replace the input image x.png: choose another --out"),
+    "predict into a run directory": (["eval", "predict", "config.png", "--run", "run", "--out", "run"], "config-png", 1,
+                                     r"run/config.json exists and is not an output of eval predict"),
+    "noisy blank page": (["eval", "predict", "noisy.png", "--run", "run", "--out", "p"], "noisy-blank", 1,
+                         "noisy.png is blank: smoothed over 1.5 px"),
+    "HDR image": (["eval", "predict", "big.hdr", "--run", "run", "--out", "p"], "hdr", 1,
+                  r"big.hdr is not a readable image \(PNG, JPEG"),
+    "--preview ''": (["gen-data", "digits", "--out", "x.npz", "--n-per-digit", "1", "--preview", ""], None, 2,
+                     "it is empty"),
+    "an output file that is a symbolic link": (GPR, "linked-output", 1, r"gpr.json is a symlink"),
+    "throwing dataset with an unknown arm field": (["throw-rl", "latent", "--data", "t.npz", "--out", "o"], "arm-field",
+                                                   1, r"t.npz: the manifest's arm is invalid: .*elbow_colour"),
     "the same run twice": (["eval", "compare", "run", "./run", "--data", "d.npz", "--out", "c"], None, 1,
                            "compare: run given more than once; compare different runs"),
     "digit dataset given to throw-rl rl": (["throw-rl", "rl", "--data", "d.npz", "--latent", "lat", "--out", "o",

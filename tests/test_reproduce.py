@@ -49,8 +49,9 @@ def finished(tmp_path_factory):
 def test_the_test_scale_runs_end_to_end_and_its_tables_parse(finished):
     out, md, events, n_steps = finished
     found = tables(md)
-    # the summary; two for Table 2.1, three for Table 2.5, one for each of the other six; a table of checks each
-    assert len(found) == 13 + 9
+    # the summary; two for Table 2.1, three for Table 2.5, two for Table 3.2 (its GP models), one for each of the
+    # other five; a table of checks each
+    assert len(found) == 14 + 9
     summary = found[0]
     assert [r[0].split("](")[0].lstrip("[") for r in summary[2:4]] == [
         "Table 2.1: robustness of the architectures to noise",
@@ -83,17 +84,17 @@ def test_a_second_run_does_no_work_and_gives_the_same_report(finished):
 
 
 def _started(out: Path, log: Path) -> tuple[subprocess.Popen, Path]:
-    """`dmptools reproduce --scale test --out OUT` in a child process, once its first step is done.
+    """`dmptools reproduce --scale test --out OUT` in a child process, once a step is done.
     The child imports the dmptools this test imports (installed, or the source tree with its extension)."""
     env = {**os.environ, "PYTHONPATH": str(Path(dmptools.__file__).parents[1])}
     with open(log, "w") as f:
         proc = subprocess.Popen([sys.executable, "-m", "dmptools", "reproduce", "--scale", "test", "--out", str(out)],
                                 env=env, stdout=f, stderr=subprocess.STDOUT)
-    marker = out / "steps" / "smnist" / "step.json"
-    deadline = time.time() + 120
-    while not marker.exists() and time.time() < deadline and proc.poll() is None:
+    done = lambda: any((out / "steps").glob("*/step.json"))  # whichever step the scheduler ran first
+    deadline = time.time() + 600  # a guard against a hung child, not a timing: a loaded machine is slow
+    while not done() and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
-    assert marker.exists(), f"the first step never finished: {log.read_text()[-2000:]}"
+    assert done(), f"no step finished: {log.read_text()[-2000:]}"
     return proc, log
 
 
@@ -350,11 +351,19 @@ def test_a_damaged_marker_is_redone_and_a_fork_storm_refused(tmp_path):
     run_plan([step], tmp_path, jobs=1)
     marker = tmp_path / "steps" / "good" / "step.json"
     doc = json.loads(marker.read_text())
-    marker.write_text(json.dumps({**doc, "result": ["not", "a", "result"]}))
-    events = []
-    assert run_plan([step], tmp_path, jobs=1, events=lambda kind, s, **i: events.append(kind))["good"] == {
-        "samples": 2}
-    assert "start" in events  # redone, not reported from the damaged marker
+    def kinds() -> list[str]:
+        events = []
+        assert run_plan([step], tmp_path, jobs=1, events=lambda kind, s, **i: events.append(kind))["good"] == {
+            "samples": 2}
+        return events
+
+    for damaged in (["not", "a", "result"], {}, {"samples": "two"}):  # the last two: the key intact, the digest not
+        marker.write_text(json.dumps({**doc, "result": damaged}))
+        assert "start" in kinds(), damaged  # redone, not reported from the damaged marker
+    assert "start" not in kinds()  # an intact marker is reused
+    del doc["result_sha256"]  # a marker of an older version, without its digest: reused as it is
+    marker.write_text(json.dumps(doc))
+    assert "start" not in kinds()
     r = CliRunner().invoke(app, ["reproduce", "--scale", "test", "--jobs", "1000", "--out", str(tmp_path / "o")])
     assert r.exit_code == 1 and "jobs must be a whole number from 1 to" in r.output
     assert not (tmp_path / "o").exists()

@@ -60,9 +60,74 @@ def test_gpr_generalises_to_targets_in_between():
     # every test target lies strictly inside the training box, between training targets
     assert test[:, 0].min() > train[:, 0].min() and test[:, 0].max() < train[:, 0].max()
     # the DMP space alone: the latent spaces are tested through the CLI
-    res = gpr_experiment({}, n_train=10, n_test=7)["dmp"]
-    assert res["errors"].shape == (49,) and np.median(res["errors"]) < 0.1  # metres
-    assert res["train_fit"] < 0.5
+    both = gpr_experiment({}, n_train=10, n_test=7, models=("dissertation", "shared"))
+    for model in ("dissertation", "shared"):
+        res = both[model]["dmp"]
+        assert res["errors"].shape == (49,) and np.median(res["errors"]) < 0.1, model  # metres
+        assert res["train_fit"] < 0.5, model
+    # one GP per parameter: as many fitted kernels as the DMP has parameters, each its own
+    kernels = both["dissertation"]["dmp"]["kernel"].split("; ")
+    assert len(kernels) > 10 and len(set(kernels)) > 1 and all("AdditiveRBF" in k for k in kernels)
+    assert "AdditiveRBF" not in both["shared"]["dmp"]["kernel"]
+
+
+def test_additive_kernel_is_a_sum_of_one_dimensional_rbfs_and_its_gradient_is_right():
+    """(3.13): sum_i exp(-(q_i - q'_i)^2 / (2 l_i^2)), against scikit-learn's RBF on each column;
+    the gradient with respect to log(l_i) against central differences."""
+    from sklearn.gaussian_process.kernels import RBF
+
+    from dmptools.throwing.gpr import AdditiveRBF
+
+    rng = np.random.default_rng(0)
+    X, Y = rng.uniform(0, 3, (7, 2)), rng.uniform(0, 3, (5, 2))
+    k = AdditiveRBF(length_scale=[0.4, 1.3])
+    ref = RBF(0.4)(X[:, :1], Y[:, :1]) + RBF(1.3)(X[:, 1:], Y[:, 1:])
+    np.testing.assert_allclose(k(X, Y), ref, rtol=1e-14)
+    np.testing.assert_allclose(k.diag(X), np.diag(k(X)), rtol=1e-14)
+    K, dK = k(X, eval_gradient=True)
+    h = 1e-6
+    for i in range(2):
+        up, down = k.theta.copy(), k.theta.copy()
+        up[i] += h
+        down[i] -= h
+        fd = (k.clone_with_theta(up)(X) - k.clone_with_theta(down)(X)) / (2 * h)
+        np.testing.assert_allclose(dK[..., i], fd, atol=1e-8)
+
+
+def test_dissertation_gpr_predicts_the_posterior_mean_of_each_parameter():
+    """Each output's prediction is (3.12) with its own fitted hyperparameters, computed here by
+    hand; an additive function of the query is learnt from 30 points."""
+    from dmptools.throwing.gpr import fit_gpr
+
+    rng = np.random.default_rng(1)
+    Q = rng.uniform([1.5, 0.0], [3.0, 1.5], (30, 2))
+    f = lambda q: np.column_stack([np.sin(2 * q[:, 0]) + q[:, 1] ** 2, 3 * q[:, 0] - np.cos(3 * q[:, 1])])
+    theta = f(Q)
+    gp = fit_gpr(Q, theta, seed=0, model="dissertation")
+    Qs = rng.uniform([1.6, 0.1], [2.9, 1.4], (20, 2))
+    pred = gp.predict(Qs)
+    for j, g in enumerate(gp.gps):
+        k = g.kernel_
+        signal, noise = k.k1, k.k2.noise_level
+        z = (theta[:, j] - gp.mean[j]) / gp.scale[j]
+        mean = signal(Qs, Q) @ np.linalg.solve(signal(Q) + noise * np.eye(len(Q)), z)
+        np.testing.assert_allclose(pred[:, j], mean * gp.scale[j] + gp.mean[j], rtol=1e-6, atol=1e-8)
+    assert gp.gps[0].kernel_ != gp.gps[1].kernel_
+    assert np.abs(pred - f(Qs)).max() < 0.05 * np.abs(theta).max()
+
+
+def test_gp_models_are_checked_where_they_are_chosen():
+    from dmptools.experiments.configs import GPR, Augment
+    from dmptools.throwing.gpr import fit_gpr
+
+    for bad in (("sparse",), (), ("shared", "shared")):
+        with pytest.raises(ValueError, match="GP models must be distinct names from dissertation, shared"):
+            GPR(models=bad)
+    with pytest.raises(ValueError, match="GP models must be distinct"):
+        Augment(model="sparse")
+    with pytest.raises(ValueError, match="unknown GP model 'sparse'"):
+        fit_gpr(np.zeros((3, 2)), np.zeros((3, 1)), model="sparse")
+    assert GPR(models=["shared"]).models == ("shared",)  # as read back from a step's JSON
 
 
 def test_gpr_command(throws, tmp_path):
@@ -71,10 +136,20 @@ def test_gpr_command(throws, tmp_path):
                                "--epochs", "50"]).exit_code == 0
     res = runner.invoke(app, ["throw-rl", "gpr", "--latent", str(tmp_path / "lat"), "--out", str(tmp_path / "gpr")])
     assert res.exit_code == 0, res.output
-    table = json.loads((tmp_path / "gpr" / "gpr.json").read_text())["table_3_2"]
+    doc = json.loads((tmp_path / "gpr" / "gpr.json").read_text())
+    table = doc["table_3_2"]
     assert set(table) == {"dmp", "ae-tanh", "pca"} and all(v["n_test"] == 49 for v in table.values())
+    assert doc["models"] == ["dissertation", "shared"] and doc["by_model"]["dissertation"] == table
+    assert set(doc["by_model"]["shared"]) == set(table) and doc["by_model"]["shared"] != table
     assert (tmp_path / "gpr" / "gpr.png").stat().st_size > 0
-    assert len((tmp_path / "gpr" / "gpr.csv").read_text().splitlines()) == 50
+    rows = (tmp_path / "gpr" / "gpr.csv").read_text().splitlines()
+    assert len(rows) == 50 and rows[0].split(",") == ["distance", "height", "error_dmp_m", "error_ae-tanh_m",
+                                                       "error_pca_m", "error_dmp_shared_m", "error_ae-tanh_shared_m",
+                                                       "error_pca_shared_m"]
+    means = {k: np.mean([float(r.split(",")[2 + i]) for r in rows[1:]]) for i, k in enumerate(("dmp", "ae-tanh"))}
+    assert means == pytest.approx({k: table[k]["mean_m"] for k in means}, rel=1e-5)
+    shown = [line for line in res.output.splitlines() if line.startswith("|")]
+    assert len(shown) == 2 * (2 + 3) and all(line in (tmp_path / "gpr" / "gpr.md").read_text() for line in shown)
     res = runner.invoke(app, ["throw-rl", "gpr", "--latent", str(tmp_path / "none"), "--out", str(tmp_path / "g2")])
     assert res.exit_code == 1 and "throw-rl latent" in res.output
 

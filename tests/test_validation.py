@@ -246,3 +246,40 @@ def test_every_bound_function_has_a_stub_and_a_docstring():
     for name in bound - {"Spec"}:  # a written docstring besides pybind11's typed signature lines
         lines = getattr(compiled, name).__doc__.splitlines()
         assert any(line.startswith(f"{name}(") and "numpy" not in line and "->" in line for line in lines), name
+
+
+@pytest.mark.parametrize("backend", ["cpp", "torch"])
+def test_a_rollout_past_the_euler_limit_is_an_error_not_nan(backend):
+    """tau 1e-6 s: explicit Euler diverges; the ops say so as DMP.rollout does, for the rollout
+    and the trajectory loss alike."""
+    p = good_params()
+    p[1, SPEC.tau_index] = 1e-6
+    with pytest.raises(ValueError, match=r"the rollout of params\[1\] diverged over 300 samples: tau = 1e-06 s"):
+        ops.dmp_rollout(p, SPEC, 300, backend=backend)
+    targets = torch.zeros(2, 300, 2, dtype=torch.float64)
+    with pytest.raises(ValueError, match=r"the rollout of params\[1\] diverged over 300 samples"):
+        ops.dmp_trajectory_loss(p, targets, SPEC, backend=backend)
+    with pytest.raises(ValueError, match=r"the rollout of params\[1\] diverged"):
+        SPEC.rollout(p.numpy(), 300)
+
+
+def test_parameter_loss_refuses_nan_and_an_empty_batch():
+    p = good_params()
+    q = p.clone()
+    q[0, 3] = float("nan")
+    with pytest.raises(ValueError, match=r"params\[0, 3\] = nan: values must be finite"):
+        ops.parameter_loss(q, p)
+    with pytest.raises(ValueError, match=r"target_params\[0, 3\] = nan"):
+        ops.parameter_loss(p, q)
+    with pytest.raises(ValueError, match="empty batch"):
+        ops.parameter_loss(p[:0], p[:0])
+    with pytest.raises(ValueError, match=r"must be \(batch, P\) of one shape"):
+        ops.parameter_loss(p, p[:, :5])
+    assert float(ops.parameter_loss(p, p + 1)) == pytest.approx(0.5 * p.shape[1])
+
+
+def test_a_path_loss_on_an_empty_grid_names_the_grid():
+    p = torch.zeros(2, AL.n_params, dtype=torch.float64)
+    for grid in (torch.zeros(0, dtype=torch.float64), torch.zeros(2, 0, dtype=torch.float64)):
+        with pytest.raises(ValueError, match=r"grid is empty .*needs at least one point"):
+            ops.aldmp_path_loss(p, torch.zeros(2, 0, 2, dtype=torch.float64), grid, AL)

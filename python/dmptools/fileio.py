@@ -154,8 +154,9 @@ def parse_json(data: str | bytes, where: str, error: type[Exception] = ValueErro
         raise error(f"{where} is not readable JSON: {e}") from None
 
 
-def writable_dir(path: str | os.PathLike, error: type[Exception] = ValueError) -> Path:
-    """Creates the folder ``path`` if needed and checks that it can be written, before any work;
+def writable_dir(path: str | os.PathLike, error: type[Exception] = ValueError, files: tuple[str, ...] = ()) -> Path:
+    """Creates the folder ``path`` if needed and checks that it can be written, and that each of
+    the ``files`` it will hold can be written there (:func:`writable_file`), before any work;
     raises ``error`` with a one-line reason otherwise."""
     path = Path(path)
     if path.exists() and not path.is_dir():
@@ -166,6 +167,8 @@ def writable_dir(path: str | os.PathLike, error: type[Exception] = ValueError) -
         raise error(f"cannot create {path}: {e.strerror}") from e
     if not os.access(path, os.W_OK | os.X_OK):
         raise error(f"{path} is not writable")
+    for name in files:
+        writable_file(path / name, error)
     return path
 
 

@@ -71,6 +71,16 @@ def _check_values_torch(params: torch.Tensor, tau_index: int | None = None, name
         raise ValueError(f"tau must be positive, got params[{b}, {tau_index}] = {params[b, tau_index].item()}")
 
 
+def _check_diverged(values: torch.Tensor, params: torch.Tensor, spec: DMP, n_steps: int) -> None:
+    """Finite inputs (checked before) and a non-finite rollout or loss: the explicit Euler
+    integration diverged, an error naming the sample, as :meth:`DMP.rollout` raises."""
+    with torch.no_grad():
+        ok = torch.isfinite(values.reshape(values.shape[0], -1)).all(1)
+        if not ok.all():
+            b = int((~ok).nonzero()[0])
+            raise spec.diverged(b, float(params[b, spec.tau_index]), n_steps)
+
+
 def _lengths(lengths, batch: int, t_max: int) -> torch.Tensor:
     """Lengths (B,) as a CPU int64 tensor, by the rules of :func:`dmptools.arrays.as_lengths`."""
     if isinstance(lengths, torch.Tensor):
@@ -199,9 +209,12 @@ def dmp_rollout(params: torch.Tensor, spec: DMP, n_steps: int, backend: str = "a
     if not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
         raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
     if _use_cpp(backend, params):
-        return _DMPRolloutCpp.apply(params, spec, int(n_steps))
-    _check_values_torch(params, spec.tau_index)
-    return _DMPRolloutTorch.apply(params, spec, int(n_steps))
+        y = _DMPRolloutCpp.apply(params, spec, int(n_steps))
+    else:
+        _check_values_torch(params, spec.tau_index)
+        y = _DMPRolloutTorch.apply(params, spec, int(n_steps))
+    _check_diverged(y, params, spec, int(n_steps))
+    return y
 
 
 @_float32_for_half(cast_back=False)
@@ -225,6 +238,7 @@ def dmp_trajectory_loss(
         _check_finite_targets(targets, lengths)
         y = _DMPRolloutTorch.apply(params, spec, targets.shape[1])
         losses = _masked_half_mse(y, targets, lengths)
+    _check_diverged(losses, params, spec, targets.shape[1])
     return _reduce(losses, reduction)
 
 
@@ -372,6 +386,8 @@ def aldmp_path_loss(params: torch.Tensor, targets: torch.Tensor, grid: torch.Ten
     _check_targets(targets, params.shape[0], spec.n_dims)
     _check_not_differentiable(grid, "grid")
     grid = torch.as_tensor(grid)
+    if grid.numel() == 0:
+        raise ValueError(f"grid is empty (shape {tuple(grid.shape)}): the path loss needs at least one point")
     targets = targets.to(params.dtype)
     if grid.ndim == 1 and lengths is None:
         if grid.shape[0] != targets.shape[1]:
@@ -402,9 +418,15 @@ def aldmp_path_loss(params: torch.Tensor, targets: torch.Tensor, grid: torch.Ten
 
 
 def parameter_loss(params: torch.Tensor, target_params: torch.Tensor, reduction: str = "mean") -> torch.Tensor:
-    """E_p = 1/2 |params - target_params|^2 per sample (2.35, 2.59), reduced over the batch."""
-    if params.shape != target_params.shape:
-        raise ValueError(f"params {tuple(params.shape)} and target_params {tuple(target_params.shape)} differ in shape")
+    """E_p = 1/2 |params - target_params|^2 per sample (2.35, 2.59), reduced over the batch. A NaN
+    in, a NaN loss out would go unnoticed: non-finite values and an empty batch are errors."""
+    if params.ndim != 2 or params.shape != target_params.shape:
+        raise ValueError(f"params {tuple(params.shape)} and target_params {tuple(target_params.shape)} must be "
+                         "(batch, P) of one shape")
+    _check_params(params, params.shape[1])
+    with torch.no_grad():
+        _check_values_torch(params)
+        _check_values_torch(target_params, name="target_params")
     return _reduce(0.5 * ((params - target_params) ** 2).sum(1), reduction)
 
 
@@ -416,9 +438,6 @@ class _ParameterLoss(nn.Module):
     def forward(self, params: torch.Tensor, target_params: torch.Tensor) -> torch.Tensor:
         _check_params(params, self.spec.n_params)
         _check_params(target_params, self.spec.n_params)
-        with torch.no_grad():  # a NaN in, a NaN loss out would go unnoticed: an error instead
-            _check_values_torch(params)
-            _check_values_torch(target_params, name="target_params")
         return parameter_loss(params, target_params, self.reduction)
 
 

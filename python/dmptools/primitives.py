@@ -248,6 +248,13 @@ class DMP(_Spec):
         return _core.dmp_fit(self.core, demos, lengths, self.dt, self.ridge, self.goal_floor,
                              self.fit_method == "trajectory", threads)
 
+    def diverged(self, b: int, tau: float, n_steps: int) -> ValueError:
+        """The error for a rollout of params[b] that left the floating-point range (explicit Euler
+        past its stability limit)."""
+        return ValueError(f"the rollout of params[{b}] diverged over {n_steps} samples: tau = {tau:.3g} s, and "
+                          f"explicit Euler is stable only for tau > alpha_z dt / 4 = {self.alpha_z * self.dt / 4:.3g} "
+                          "s; integrate fewer samples or give a larger tau")
+
     def rollout(self, params, n_steps: int, derivatives: bool = False, threads: int = 0):
         """Integrates params (B, P) or (P,) for ``n_steps`` samples t_i = i dt.
 
@@ -260,9 +267,7 @@ class DMP(_Spec):
         y = out[0] if derivatives else out
         if not np.isfinite(y).all():  # explicit Euler past its stability limit: an error, not inf
             b = int(np.flatnonzero(~np.isfinite(y).all(axis=(1, 2)))[0])
-            raise ValueError(f"the rollout of params[{b}] diverged over {n_steps} samples: tau = "
-                             f"{p[b, self.tau_index]:.3g} s, and explicit Euler is stable only for tau > alpha_z dt "
-                             f"/ 4 = {self.alpha_z * self.dt / 4:.3g} s; integrate fewer samples or give a larger tau")
+            raise self.diverged(b, float(p[b, self.tau_index]), n_steps)
         if single:
             out = tuple(o[0] for o in out) if derivatives else out[0]
         return out

@@ -79,7 +79,8 @@ def digits(
     only_split: str = typer.Option(None, "--only-split", help="Keep only the train, val or test samples "
                                    "(e.g. test sets on 360 or 680 px backgrounds)."),
     seed: int = typer.Option(0, "--seed", min=0, help="Random seed: the same seed gives the same file."),
-    preview: Path = typer.Option(None, "--preview", help="Also write a PNG grid of samples with trajectories."),
+    preview: Path = typer.Option(None, "--preview", parser=out_path,
+                                 help="Also write a PNG grid of samples with trajectories."),
 ) -> None:
     """Synthetic digits with pen trajectories and fitted DMPs / normalized AL-DMPs."""
     from dmptools.cli.progress import stage_progress
@@ -119,7 +120,8 @@ def amnist(
     timing: str = typer.Option("human", "--timing", help=(
         "human: the person's pen timing; common: every path redrawn in 101 samples (1 s) with the quintic "
         "schedule of s-MNIST.")),
-    preview: Path = typer.Option(None, "--preview", help="Also write a PNG grid of samples with trajectories."),
+    preview: Path = typer.Option(None, "--preview", parser=out_path,
+                                 help="Also write a PNG grid of samples with trajectories."),
 ) -> None:
     """Import a-MNIST: digits 3 and 5 split 70 / 15 / 15 % by image (train and validation augmented), the
     other digits and the test 3s and 5s (originals) as the held-out test split."""
@@ -147,7 +149,7 @@ def throwing(
     per_metre: int = typer.Option(GRID["per_metre"], "--per-metre", min=1,
                                   help="Targets per metre in distance and height (3.4.1)."),
     seed: int = typer.Option(0, "--seed", min=0, help="Seed of the train / validation / test split."),
-    preview: Path = typer.Option(None, "--preview", help="Also write a PNG like Fig. 3.4 / 3.5."),
+    preview: Path = typer.Option(None, "--preview", parser=out_path, help="Also write a PNG like Fig. 3.4 / 3.5."),
 ) -> None:
     """Kinematic ball throws at a grid of targets (3.4.1), each encoded as a 67-parameter DMP."""
     from dmptools.cli.progress import stage_progress

@@ -55,14 +55,18 @@ def gpr(
     out: Path = typer.Option(..., "--out", parser=out_path,
                              help="Folder for gpr.md/json/csv/png."),
     seed: int = typer.Option(GPR.seed, "--seed", min=0, help="Seed of the GPR optimiser restarts."),
+    models: list[str] = typer.Option(list(GPR.models), "--model",
+                                     help="GP model, repeatable (the first is Table 3.2's): dissertation (one GP "
+                                     "per parameter, additive kernel 3.13) or shared (one GP, product RBF)."),
 ) -> None:
     """GPR from target to parameters in the DMP, AE and PCA spaces; Table 3.2 and Fig. 3.13."""
-    from dmptools.experiments.throwing import GPR_NAMES, gpr_table, gpr_table_experiment
+    from dmptools.experiments.throwing import GP_MODEL_NAMES, GPR_NAMES, gpr_table, gpr_table_experiment
 
     with _errors_as_messages():
-        table = gpr_table_experiment(latent, out, GPR(seed=seed),
-                                     progress=lambda k: typer.echo(f"done: {GPR_NAMES[k]}"))
-    _show(gpr_table(table), out)
+        result = gpr_table_experiment(latent, out, GPR(seed=seed, models=tuple(models)),
+                                      progress=lambda k: typer.echo(f"done: {GPR_NAMES[k]}"))
+    _show([line for m, t in result["by_model"].items() for line in (f"GP model: {GP_MODEL_NAMES[m]}", *gpr_table(t))],
+          out)
 
 
 @app.command("rl")
@@ -95,6 +99,8 @@ def augment(
     repetitions: int = typer.Option(Augment.repetitions, "--repetitions", min=1, help="Repetitions per space."),
     additions: int = typer.Option(Augment.additions, "--additions", min=1, help="Random targets added per repetition."),
     seed: int = typer.Option(Augment.seed, "--seed", min=0, help="Offset of every repetition's seed (a replicate)."),
+    model: str = typer.Option(Augment.model, "--model", help="GP model: dissertation (one GP per parameter, "
+                              "additive kernel 3.13) or shared (one GP, product RBF)."),
     jobs: int = typer.Option(2, "--jobs", min=1, help="Worker processes (one thread each)."),
 ) -> None:
     """Incremental dataset augmentation for GPR (Algorithm 3.1) in the three spaces; Fig. 3.14."""
@@ -102,6 +108,6 @@ def augment(
     from dmptools.experiments.throwing import augment_table, augmentation_experiment
 
     with _errors_as_messages(), count_progress("augmentation runs") as progress:
-        summary = augmentation_experiment(data, latent, out, Augment(repetitions=repetitions, additions=additions,
-                                                                     seed=seed), jobs=jobs, progress=progress)
+        config = Augment(repetitions=repetitions, additions=additions, seed=seed, model=model)
+        summary = augmentation_experiment(data, latent, out, config, jobs=jobs, progress=progress)
     _show(augment_table(summary), out)

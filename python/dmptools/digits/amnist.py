@@ -48,10 +48,24 @@ def read_trajectory(path: Path) -> tuple[int, int, np.ndarray]:
     """(MNIST index, label, points (n, 3) of x, y in 28 px image pixels and t in ms) of one file."""
     try:
         record = parse_json(Path(path).read_bytes(), str(path), limit=1 << 20)  # a few kB each
-        points = np.asarray(parse_json("[" + record["Path"] + "]", str(path), limit=1 << 20), dtype=np.float64)
-        index, label = int(record["Image number"]), int(record["Image shape"])
-    except (OSError, ValueError, KeyError, TypeError) as e:
+    except (OSError, ValueError) as e:
         raise ValueError(f"{path}: not an a-MNIST trajectory file ({e})") from e
+    if not isinstance(record, dict):
+        raise ValueError(f"{path}: not an a-MNIST trajectory file (a JSON object was expected)")
+    fields = {}
+    for name, kind in (("Path", str), ("Image number", int), ("Image shape", int)):
+        value = record.get(name)
+        if kind is int and isinstance(value, str) and value.strip().lstrip("+").isdigit():
+            value = int(value)  # the files store the numbers as text
+        if not isinstance(value, kind) or isinstance(value, bool):
+            raise ValueError(f"{path}: field {name!r} must be {'text' if kind is str else 'a whole number'}, got "
+                             f"{'nothing' if name not in record else repr(record[name])[:40]}")
+        fields[name] = value
+    try:
+        points = np.asarray(parse_json("[" + fields["Path"] + "]", str(path), limit=1 << 20), dtype=np.float64)
+    except (ValueError, TypeError) as e:
+        raise ValueError(f"{path}: field 'Path' is not a list of [x, y, t] triples ({e})") from e
+    index, label = fields["Image number"], fields["Image shape"]
     if points.ndim != 2 or points.shape[1] != 3 or len(points) < 2 or not np.all(np.isfinite(points)):
         raise ValueError(f"{path}: expected at least two finite [x, y, t] triples")
     return index, label, points

@@ -26,7 +26,8 @@ import numpy as np
 
 from dmptools.limits import MAX_SIDE, human_bytes
 
-BLANK_RANGE = 0.05  # grey levels (0..1) an image must span to hold any writing
+BLANK_RANGE = 0.05  # grey levels (0..1) an image must span to hold any writing, once smoothed
+BLANK_BLUR = 1.5  # px: the Gaussian that smooths it (sensor noise of sd 6 / 255 falls to a span of about 0.02)
 
 class ImageError(ValueError):
     """An image file that cannot be read or used."""
@@ -59,7 +60,9 @@ def read_grey(path: str | os.PathLike) -> np.ndarray:
     if not path.is_file():
         raise ImageError(f"no image file at {path}")
     size = image_size_of(path)
-    if size is not None and max(size) > MAX_SIDE:
+    if size is None:  # also formats OpenCV would decode before their size could be checked (HDR, EXR)
+        raise ImageError(f"{path} is not a readable image (PNG, JPEG, BMP, TIFF, WebP, ...)")
+    if max(size) > MAX_SIDE:
         raise ImageError(f"{path} is {size[0]} x {size[1]} px: dmptools reads images of at most {MAX_SIDE} px a side "
                          f"(decoded it would take about {human_bytes(4.0 * size[0] * size[1])}); scale it down first")
     data = np.fromfile(path, dtype=np.uint8)
@@ -80,9 +83,10 @@ def read_grey(path: str | os.PathLike) -> np.ndarray:
         colour = img[..., :-1] if alpha is not None else img
         grey = colour[..., 0] if colour.shape[2] == 1 else cv2.cvtColor(colour[..., :3], cv2.COLOR_BGR2GRAY)
         img = grey if alpha is None else alpha * grey + (1.0 - alpha)  # transparent: white paper
-    if float(img.max() - img.min()) < BLANK_RANGE:
-        raise ImageError(f"{path} is blank: its grey levels span only {img.min():.3f} to {img.max():.3f}, so there "
-                         "is no writing to follow")
+    smooth = cv2.GaussianBlur(img, (0, 0), BLANK_BLUR)  # sensor noise averages out, a pen stroke stays
+    if float(smooth.max() - smooth.min()) < BLANK_RANGE:
+        raise ImageError(f"{path} is blank: smoothed over {BLANK_BLUR:g} px its grey levels span only "
+                         f"{smooth.min():.3f} to {smooth.max():.3f}, so there is no writing to follow")
     return np.ascontiguousarray(img, dtype=np.float32)
 
 

@@ -48,6 +48,35 @@ def sheet_size(run) -> int:
     return int(_settings(run).get("image_size", run.model.image_size))
 
 
+OUTPUTS = (".csv", ".json", ".png")
+
+
+def _is_prediction(path: Path) -> bool:
+    """Whether ``path`` is a primitive JSON that ``eval predict`` wrote."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(4096)
+        return f'"format": "{PRIMITIVE_FORMAT}"'.encode() in head
+    except OSError:
+        return False
+
+
+def _check_outputs(out: Path, images: Sequence, stems: list[str]) -> None:
+    """Refuses, before any work, outputs that would replace an input image or a file that is not
+    an earlier prediction of the same name (a run's config.json, a photo in ``--out``): files of
+    ``<stem>`` are replaced only where ``<stem>.json`` is a prediction of ``eval predict``."""
+    inputs = {Path(p).resolve() for p in images}
+    for stem in stems:
+        paths = [out / f"{stem}{ext}" for ext in OUTPUTS]
+        for p in paths:
+            if p.resolve() in inputs:
+                raise EvaluationError(f"{p} would replace the input image {p}: choose another --out")
+        existing = [p for p in paths if p.exists() or p.is_symlink()]
+        if existing and not _is_prediction(out / f"{stem}.json"):
+            raise EvaluationError(f"{existing[0]} exists and is not an output of eval predict: choose another --out "
+                                  "or remove it")
+
+
 def predict_images(run_dir: str | os.PathLike, images: Sequence[str | os.PathLike], out: str | os.PathLike,
                    sheet: bool = False, duration: float = 3.0) -> list[dict]:
     """Predicts a movement for every image file; writes ``<stem>.csv``, ``<stem>.json`` and
@@ -67,6 +96,7 @@ def predict_images(run_dir: str | os.PathLike, images: Sequence[str | os.PathLik
     if len(set(stems)) != len(stems):
         raise EvaluationError("two images have the same name: their outputs would overwrite each other")
     out = Path(out)
+    _check_outputs(out, images, stems)
     out.mkdir(parents=True, exist_ok=True)
     results = []
     digit = run.frame == "digit"

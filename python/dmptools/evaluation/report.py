@@ -23,11 +23,17 @@ from dmptools.training.run import load_run
 
 
 @contextmanager
-def _output_dir(path: Path) -> Iterator[Path]:
-    """The output folder, created (or refused in one line) before any work; a folder this call
-    created is removed again if the work fails before anything is written into it."""
+def _output_dir(path: Path, files: tuple[str, ...]) -> Iterator[Path]:
+    """The output folder, created (or refused in one line, as is any of the ``files`` it will
+    hold that cannot be written) before any work; a folder this call created is removed again if
+    the work fails before anything is written into it."""
     existed = path.exists()
-    writable_dir(path, EvaluationError)
+    try:
+        writable_dir(path, EvaluationError, files)
+    except EvaluationError:
+        if not existed and path.is_dir() and not any(path.iterdir()):
+            path.rmdir()
+        raise
     try:
         yield path
     except BaseException:
@@ -75,7 +81,7 @@ def evaluate_run(run_dir: str | os.PathLike, data_path: str | os.PathLike, split
     data_path = Path(data_path)
     data = load_dataset(data_path)
     out = Path(out) if out is not None else Path(run_dir) / "eval" / data_path.stem
-    with _output_dir(out) as out:
+    with _output_dir(out, ("errors.csv", "sizes.csv", "sizes.png", "overlay.png", "summary.json", "report.md")) as out:
         return _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, threads, progress, total,
                               judge_cache)
 
@@ -189,7 +195,8 @@ def compare_runs(run_dirs: Sequence[str | os.PathLike], data_path: str | os.Path
     names = list(names) if names else [Path(r).name for r in run_dirs]
     if len(set(names)) != len(names):
         names = [str(r) for r in run_dirs]
-    with _output_dir(Path(out) if out is not None else Path(f"comparison-{data_path.stem}")) as out:
+    with _output_dir(Path(out) if out is not None else Path(f"comparison-{data_path.stem}"),
+                     ("compare.json", "compare.md")) as out:
         errors = {}
         for name, r in zip(names, run_dirs):
             errors[name] = evaluate(load_run(r), data, split, threads=threads, progress=progress).errors

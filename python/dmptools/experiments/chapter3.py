@@ -5,6 +5,7 @@ the report sections (each table drawn by the renderer that its .md file and the 
 from __future__ import annotations
 
 import csv
+import math
 import statistics
 from dataclasses import asdict, replace
 from pathlib import Path
@@ -14,7 +15,8 @@ from dmptools.experiments import verdicts as v
 from dmptools.experiments.configs import Scale
 from dmptools.experiments.runner import Step
 from dmptools.experiments.sections import Section, section, seed_suffix
-from dmptools.experiments.throwing import RL_NAMES, augment_table, gpr_table, latent_table, rl_table
+from dmptools.experiments.throwing import (GP_MODEL_NAMES, GPR_NAMES, RL_NAMES, augment_table, gpr_table,
+                                          latent_table, rl_table)
 from dmptools.experiments.verdicts import Sample, Verdict
 
 
@@ -55,13 +57,13 @@ def _mean_sd(values: list[float]) -> tuple[float, float]:
 
 
 def _table_cells(tables: list[dict], sc: Scale, ctx: dict, mean: str, std: str, step: str, file: str,
-                 unit: str, pairs: str) -> dict[str, Sample]:
+                 unit: str, pairs: str, suffix: str = "") -> dict[str, Sample]:
     """Per space: the seeds' means where there are several seeds, else the per-item errors of the
-    one run's CSV (column ``error_<space>_<unit of the mean>``), else its summary."""
+    one run's CSV (column ``error_<space><suffix>_<unit of the mean>``), else its summary."""
     names = list(tables[0])
     if len(tables) > 1:
         return {k: _seed_sample([t[k][mean] for t in tables], sc) for k in names}
-    column = lambda k: f"error_{k}_{mean.rsplit('_', 1)[1]}"
+    column = lambda k: f"error_{k}{suffix}_{mean.rsplit('_', 1)[1]}"
     cols = _csv_columns(ctx, step, file, [column(k) for k in names])
     if cols is None:
         return {k: Sample.summary(t[mean], t[std], t["n_test"], unit) for k, t in tables[0].items()}
@@ -113,12 +115,6 @@ def table_3_1_report(res: dict, sc: Scale, ctx: dict) -> Section:
 # ---------------------------------------------------------------- Table 3.2
 
 
-DEVIATION_3_2 = ("Deviation that can move this table: one GP for all of a space's parameters (outputs "
-                 "standardised), its kernel a constant times an RBF with one length scale per query dimension (a "
-                 "product over the two dimensions) plus white noise; the dissertation's (3.13) sums one RBF per query "
-                 "dimension (an additive kernel).")
-
-
 def table_3_2_steps(sc: Scale, ctx: dict) -> list[Step]:
     return [*_throwing(sc), *(Step(f"throwing-gpr{seed_suffix(s)}", "throwing-gpr", {
         "latent": f"@throwing-latent{seed_suffix(s)}", **asdict(replace(sc.gpr, seed=s))}, cost=0.4)
@@ -129,9 +125,28 @@ def _gprs(res: dict, sc: Scale) -> list[dict]:
     return [res[f"throwing-gpr{seed_suffix(s)}"]["table_3_2"] for s in sc.throwing_seeds]
 
 
-def table_3_2_cells(res: dict, sc: Scale, ctx: dict) -> dict[str, Sample]:
-    return _table_cells(_gprs(res, sc), sc, ctx, "mean_m", "std_m", "throwing-gpr", "gpr.csv", "test throws",
-                        "GPR test targets")
+def table_3_2_cells(res: dict, sc: Scale, ctx: dict, model: str | None = None,
+                    seeds: bool = True) -> dict[str, Sample]:
+    """The cells of the checked GP model, or of ``model``; ``seeds=False``: the per-item errors of
+    the first seed's run alone (for cells that no seed changes)."""
+    tables = ([res[f"throwing-gpr{seed_suffix(s)}"]["by_model"][model] for s in sc.throwing_seeds] if model
+              else _gprs(res, sc))
+    suffix = f"_{model}" if model and model != sc.gpr.models[0] else ""
+    return _table_cells(tables if seeds else tables[:1], sc, ctx, "mean_m", "std_m", "throwing-gpr", "gpr.csv",
+                        "test throws", "GPR test targets", suffix)
+
+
+def _model_comparison(res: dict, sc: Scale, ctx: dict, other: str) -> str:
+    """The checked GP model against ``other``, per space: across seeds where the seeds replicate
+    the cell, else (PCA, the DMP space) paired over the first seed's test throws."""
+    first, parts = sc.gpr.models[0], []
+    for k in GPR_NAMES:
+        pair = [table_3_2_cells(res, sc, ctx, m)[k] for m in (first, other)]
+        found = v.less(*pair, "")
+        if math.isnan(found.p):  # no test across the seeds: the cell is the same in every seed
+            found = v.less(*[table_3_2_cells(res, sc, ctx, m, seeds=False)[k] for m in (first, other)], "")
+        parts.append(f"{GPR_NAMES[k]} {found.statistic} ({found.unit}, n = {found.n})")
+    return "; ".join(parts)
 
 
 def published_3_2() -> dict[str, Sample]:
@@ -151,11 +166,19 @@ def table_3_2_report(res: dict, sc: Scale, ctx: dict) -> Section:
     cells = table_3_2_cells(res, sc, ctx)
     ae_pca = v.less(cells["ae-tanh"], cells["pca"], "AE < PCA")
     published = published_3_2()
+    others = []
+    for m in n.models[1:]:  # the other GP models, shown beside the checked one, not checked
+        runs = [res[f"throwing-gpr{seed_suffix(s)}"]["by_model"][m] for s in sc.throwing_seeds]
+        others += [f"The same training throws with {GP_MODEL_NAMES[m]} (not checked):", "",
+                   *gpr_table(_shown(runs, "mean_m", "std_m")), "",
+                   f"The checked model ({GP_MODEL_NAMES[n.models[0]]}) against {GP_MODEL_NAMES[m]}: "
+                   f"{_model_comparison(res, sc, ctx, m)}.", ""]
     lines = [f"GPR trained on {n.n_train} x {n.n_train} targets, tested on the {n.n_test} x {n.n_test} in between, "
-             "every prediction thrown in MuJoCo. " + _seeds_text(sc), "", *gpr_table(shown), "",
+             f"every prediction thrown in MuJoCo; {GP_MODEL_NAMES[n.models[0]]}. " + _seeds_text(sc), "",
+             *gpr_table(shown), "", *others,
              f"AE against PCA, not checked: here {ae_pca.statistic}; the dissertation's own numbers "
              f"do not establish it ({v.compare(published['ae-tanh'], published['pca'])[0]} on its 49 throws).", "",
-             DEVIATION_3_2, "", "![GPR errors](steps/throwing-gpr/gpr.png)"]
+             "![GPR errors](steps/throwing-gpr/gpr.png)"]
     return section(lines, table_3_2_checks(cells), "AE < DMP and PCA < DMP")
 
 

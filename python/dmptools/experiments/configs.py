@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from dmptools.limits import check_count
+from dmptools.throwing import GP_MODELS
 from dmptools.throwing.throws import GRID
 
 SIZES = (60, 80, 120, 200, 360, 680)  # the input sizes of Tables 2.4 / 2.5
@@ -20,6 +21,14 @@ def _counts(owner: object, **limits: int) -> None:
     (a billion RL sessions) is refused before work starts, not run."""
     for name, limit in limits.items():
         check_count(f"{type(owner).__name__}.{name}", getattr(owner, name), limit)
+
+
+def _models(owner: object, models: tuple[str, ...]) -> None:
+    """GP model names: known, at least one, none twice."""
+    bad = [m for m in models if m not in GP_MODELS]
+    if bad or not models or len(set(models)) != len(models):
+        raise ValueError(f"{type(owner).__name__}: GP models must be distinct names from {', '.join(GP_MODELS)}, "
+                         f"got {', '.join(map(str, models)) or 'none'}")
 
 
 @dataclass(frozen=True)
@@ -112,9 +121,12 @@ class GPR:
     n_train: int = 10
     n_test: int = 7
     seed: int = 0
+    models: tuple[str, ...] = ("dissertation", "shared")  # GP models (throwing.gpr.MODELS); the first is checked
 
     def __post_init__(self):
         _counts(self, n_train=100, n_test=100)
+        object.__setattr__(self, "models", tuple(self.models))  # a list when read back from a step's JSON
+        _models(self, self.models)
         if self.n_test > self.n_train - 1:
             raise ValueError(f"GPR.n_test must be below n_train (test targets lie between training targets), got "
                              f"{self.n_test} and {self.n_train}")
@@ -139,9 +151,11 @@ class Augment:
     repetitions: int = 20
     additions: int = 50
     seed: int = 0  # offsets every repetition's seed: a replicate of the whole figure
+    model: str = "dissertation"  # the GP model (throwing.gpr.MODELS)
 
     def __post_init__(self):
         _counts(self, repetitions=10_000, additions=10_000)
+        _models(self, (self.model,))
 
 
 @dataclass(frozen=True)

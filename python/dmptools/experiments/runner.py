@@ -104,7 +104,16 @@ def finished(folder: Path, key: str) -> dict | None:
         return None  # unreadable, damaged or hostile: the step is redone
     if not isinstance(marker, dict) or marker.get("key") != key or not isinstance(marker.get("result"), dict):
         return None  # another configuration, or a damaged marker: the step is redone
+    digest = marker.get("result_sha256")  # markers written before it was kept have none
+    if digest is not None and digest != result_digest(marker["result"]):
+        return None  # the result was changed after the step wrote it: redone
     return marker["result"]
+
+
+def result_digest(result: dict) -> str:
+    """SHA-256 of a step's result as canonical JSON: a marker whose result was damaged or edited
+    after the step wrote it no longer matches, and the step is redone."""
+    return hashlib.sha256(json.dumps(result, sort_keys=True).encode()).hexdigest()
 
 
 def _worker_init(threads: int) -> None:
@@ -216,7 +225,8 @@ def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads:
                     continue
                 with atomic_file(base / s.name / MARKER) as fh:
                     fh.write(json.dumps({"key": key[s.name], "kind": s.kind, "config": s.config, "result": result,
-                                         "seconds": round(seconds, 1)}, indent=2).encode())
+                                         "result_sha256": result_digest(result), "seconds": round(seconds, 1)},
+                                        indent=2).encode())
                 results[s.name] = result
                 emit("done", s, seconds=seconds)
     except BaseException:  # an error, Ctrl-C or SIGTERM: the steps running are not waited for

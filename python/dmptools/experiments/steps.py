@@ -108,7 +108,7 @@ def throwing_gpr(cfg: dict, out: Path) -> dict:
     from dmptools.experiments.configs import GPR
     from dmptools.experiments.throwing import gpr_table_experiment
 
-    return {"table_3_2": gpr_table_experiment(cfg["latent"], out, _settings(GPR, cfg))}
+    return gpr_table_experiment(cfg["latent"], out, _settings(GPR, cfg))
 
 
 def throwing_rl(cfg: dict, out: Path) -> dict:

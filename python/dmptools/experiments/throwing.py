@@ -25,6 +25,7 @@ from dmptools.experiments.published import TABLE_3_1, TABLE_3_2
 from dmptools.fileio import save_figure, writable_dir, write_atomic
 from dmptools.parallel import check_parallel, stop_workers
 from dmptools.throwing.dataset import load_dataset
+from dmptools.throwing.latent import FILES as LATENT_FILES
 from dmptools.throwing.latent import fit_autoencoder, fit_pca, latent_space_files, reproduction_errors
 
 NAMES = {"ae-tanh": "AE", "pca": "PCA", "ae-linear": "AE with linear activation functions"}
@@ -34,7 +35,7 @@ def latent_experiment(data_path: str | os.PathLike, out: str | os.PathLike, conf
                       progress: Callable[[str], None] | None = None) -> dict:
     """Writes latent.md, latent.json, latent.csv (per test DMP), latent.png and the fitted spaces
     (ae-tanh.pt, ae-linear.pt: tensors only; pca.npz) into ``out``. Returns the table."""
-    out = writable_dir(out)
+    out = writable_dir(out, files=("latent.md", "latent.json", "latent.csv", "latent.png", *LATENT_FILES))
     epochs, patience, seed = config.epochs, config.patience, config.seed
     data = load_dataset(data_path)
     P = data.dmp_params
@@ -96,36 +97,48 @@ GPR_NAMES = {"dmp": "GPR in DMP parameter space", "ae-tanh": "GPR in AE-based la
 
 def gpr_table_experiment(latent_dir: str | os.PathLike, out: str | os.PathLike, config: GPR = GPR(),
                          progress: Callable[[str], None] | None = None) -> dict:
-    """Table 3.2 and Fig. 3.13: GPR trained on the 10 x 10 grid, tested on the 7 x 7 grid in
-    between (``n_train``, ``n_test`` per side), in the DMP space and in the AE and PCA spaces of
-    ``latent_dir``; gpr.md, gpr.json, gpr.csv and gpr.png in ``out``."""
-    seed, n_train, n_test = config.seed, config.n_train, config.n_test
+    """Table 3.2 and Fig. 3.13: GPR trained on the 10 x 10 grid, tested on the 7 x 7 grid in between
+    (``n_train``, ``n_test`` per side), in the DMP space and in the AE and PCA spaces of
+    ``latent_dir``, for each GP model of ``config.models``. Returns {"table_3_2": the first model's
+    table, "by_model": every model's}; gpr.json holds both, gpr.csv the first model's errors as
+    ``error_<space>_m`` and the others' as ``error_<space>_<model>_m``; gpr.md and gpr.png too."""
+    seed, n_train, n_test, models = config.seed, config.n_train, config.n_test, config.models
     from dmptools.throwing.gpr import gpr_experiment
     from dmptools.throwing.latent import load_latent_spaces
 
-    out = writable_dir(out)
+    out = writable_dir(out, files=("gpr.json", "gpr.md", "gpr.csv", "gpr.png"))
     spaces = load_latent_spaces(latent_dir)
     res = gpr_experiment({"ae-tanh": spaces["ae-tanh"], "pca": spaces["pca"]}, seed=seed, progress=progress,
-                         n_train=n_train, n_test=n_test)
-    table = {k: {"mean_m": float(v["errors"].mean()), "std_m": float(v["errors"].std(ddof=1)),
-                 "n_test": int(len(v["errors"])), "n_train": v["n_train"], "kernel": v["kernel"],
-                 "published": TABLE_3_2[k]} for k, v in res.items()}
-    write_atomic(out / "gpr.json", (json.dumps({"latent": str(Path(latent_dir).resolve()), "seed": seed,
-                                           "table_3_2": table}, indent=2) + "\n").encode())
+                         n_train=n_train, n_test=n_test, models=models)
+    tables = {m: {k: {"mean_m": float(v["errors"].mean()), "std_m": float(v["errors"].std(ddof=1)),
+                      "n_test": int(len(v["errors"])), "n_train": v["n_train"], "kernel": v["kernel"],
+                      "published": TABLE_3_2[k]} for k, v in r.items()} for m, r in res.items()}
+    table = tables[models[0]]
+    write_atomic(out / "gpr.json", json.dumps({"latent": str(Path(latent_dir).resolve()), "seed": seed,
+                                               "models": list(models), "table_3_2": table,
+                                               "by_model": tables}, indent=2) + "\n")
     lines = ["# GPR throwing errors (Table 3.2)", "",
              "Distance between the target and the closest point of the simulated ball flight, m; "
-             f"{n_test} x {n_test} test targets.",
-             "", *gpr_table(table)]
-    write_atomic(out / "gpr.md", ("\n".join(lines) + "\n\n![errors](gpr.png)\n").encode())
+             f"{n_test} x {n_test} test targets.", ""]
+    for m in models:
+        lines += [f"GP model: {GP_MODEL_NAMES[m]}.", "", *gpr_table(tables[m]), ""]
+    write_atomic(out / "gpr.md", "\n".join(lines) + "\n![errors](gpr.png)\n")
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    test = next(iter(res.values()))["test"]
-    w.writerow(["distance", "height", *(f"error_{k}_m" for k in res)])
+    first = res[models[0]]
+    test = next(iter(first.values()))["test"]
+    columns = [(m, k, f"error_{k}_m" if m == models[0] else f"error_{k}_{m}_m") for m in models for k in first]
+    w.writerow(["distance", "height", *(c for _, _, c in columns)])
     for i in range(len(test)):
-        w.writerow([f"{test[i, 0]:.4f}", f"{test[i, 1]:.4f}", *(f"{res[k]['errors'][i]:.6g}" for k in res)])
-    write_atomic(out / "gpr.csv", buf.getvalue().encode())
-    _gpr_figure(res, out / "gpr.png")
-    return table
+        w.writerow([f"{test[i, 0]:.4f}", f"{test[i, 1]:.4f}",
+                    *(f"{res[m][k]['errors'][i]:.6g}" for m, k, _ in columns)])
+    write_atomic(out / "gpr.csv", buf.getvalue())
+    _gpr_figure(first, out / "gpr.png")
+    return {"table_3_2": table, "by_model": tables}
+
+
+GP_MODEL_NAMES = {"dissertation": "one GP per parameter, additive kernel (3.13), as in the dissertation",
+                  "shared": "one GP for all parameters, product RBF kernel"}
 
 
 def gpr_table(table: dict) -> list[str]:
@@ -247,7 +260,7 @@ def rl_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, o
     never hit), in the same order of (target, session) for every space: sessions of one (target,
     session) share their random seed."""
     check_parallel("jobs", jobs)
-    out = writable_dir(out)
+    out = writable_dir(out, files=("rl.csv", "rl.json", "rl.md", "rl.png"))
     runs, max_rollouts = config.runs, config.max_rollouts
     work = [(s, ti, r, max_rollouts, config.seed) for s in RL_SIGMA for ti in range(len(RL_TARGETS))
             for r in range(runs)]
@@ -318,14 +331,15 @@ def _rl_figure(results, max_rollouts: int, summary: dict, path: Path) -> None:
 PENALTY_PLOT = 2.0  # non-executable throws (10 m) are drawn at 2 m
 
 
-def _aug_job(job: tuple[str, int, int, int]) -> tuple[str, int, list[float]]:
+def _aug_job(job: tuple[str, int, int, int, str]) -> tuple[str, int, list[float]]:
     from dmptools.throwing.gpr import augmentation_run
 
     _setup_error()
-    space, rep, additions, seed = job
+    space, rep, additions, seed, model = job
     w = _WORKER
     sp = None if space == "dmp" else w["spaces"][space]
-    return space, rep, augmentation_run(sp, w["data"].arm, seed=1000 * seed + rep, additions=additions).tolist()
+    misses = augmentation_run(sp, w["data"].arm, seed=1000 * seed + rep, additions=additions, model=model)
+    return space, rep, misses.tolist()
 
 
 def augmentation_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, out: str | os.PathLike,
@@ -334,9 +348,9 @@ def augmentation_experiment(data_path: str | os.PathLike, latent_dir: str | os.P
     """Algorithm 3.1 / Fig. 3.14 in the three spaces; aug.csv, aug.json, aug.md, aug.png in ``out``.
     Repetition r draws the same targets in every space (paired)."""
     check_parallel("jobs", jobs)
-    out = writable_dir(out)
+    out = writable_dir(out, files=("aug.csv", "aug.json", "aug.md", "aug.png"))
     repetitions, additions = config.repetitions, config.additions
-    work = [(s, r, additions, config.seed) for s in RL_SIGMA for r in range(repetitions)]
+    work = [(s, r, additions, config.seed, config.model) for s in RL_SIGMA for r in range(repetitions)]
     results = _run_jobs(_aug_job, work, (str(data_path), str(latent_dir), (2.5, 0.75)), jobs, progress)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -350,10 +364,11 @@ def augmentation_experiment(data_path: str | os.PathLike, latent_dir: str | os.P
     summary = {s: {"first_10_mean_m": float(c[:, :first].mean()), "first_n": first,
                    "last_mean_m": float(c[:, -tail:].mean()), "last_n": tail, "repetitions": len(c),
                    "last_by_repetition": c[:, -tail:].mean(1).tolist()} for s, c in curves.items()}
-    write_atomic(out / "aug.json", (json.dumps({"repetitions": repetitions, "additions": additions, "seed": config.seed,
-                                          "summary": summary}, indent=2) + "\n").encode())
+    write_atomic(out / "aug.json", json.dumps({"repetitions": repetitions, "additions": additions, "seed": config.seed,
+                                               "model": config.model, "summary": summary}, indent=2) + "\n")
     lines = ["# Incremental dataset augmentation (Algorithm 3.1, Fig. 3.14)", "",
-             f"{repetitions} repetitions per space, 4 initial throws, {additions} random targets each.", "",
+             f"{repetitions} repetitions per space, 4 initial throws, {additions} random targets each; GP model: "
+             f"{GP_MODEL_NAMES[config.model]}.", "",
              *augment_table(summary)]
     write_atomic(out / "aug.md", ("\n".join(lines) + "\n\n![augmentation](aug.png)\n").encode())
     _aug_figure(curves, out / "aug.png")

@@ -97,8 +97,8 @@ class ThrowingDataset:
         n = len(self.targets)
         spec, dt = DMP.from_dict(self.manifest["dmp_spec"]), self.manifest.get("dt")
         expect(isinstance(dt, (int, float)) and not isinstance(dt, bool) and math.isfinite(dt) and dt > 0
-               and abs(spec.dt - dt) <= 1e-9 * dt, f"the manifest's dt ({dt!r}) must be positive and that of its "
-               f"dmp_spec ({spec.dt}): the throws are sampled at it")
+               and abs(spec.dt - dt) <= 1e-9 * dt, f"the manifest's dt ({dt!r}) must be positive and equal its "
+               f"dmp_spec's dt ({spec.dt}): the throws are sampled at it")
         P = spec.n_params
         shapes = {"targets": (n, 2), "split": (n,), "dmp_params": (n, P), "dmp_error": (n,), "q_release": (n, 3),
                   "qd_release": (n, 3), "t_release": (n,), "t_end": (n,), "alpha": (n,), "traj_offsets": (n + 1,)}
@@ -130,7 +130,10 @@ def load_dataset(path: str | os.PathLike) -> ThrowingDataset:
     arrays, manifest = read_npz(path, FORMAT, VERSION, ThrowingDataset.ARRAYS, kind="throwing dataset",
                                 error=DatasetError)
     data = ThrowingDataset(**arrays, manifest=manifest)
-    data.validate()
+    try:
+        data.validate()
+    except DatasetError as e:
+        raise DatasetError(f"{path}: {e}") from None
     return data
 
 

@@ -183,7 +183,10 @@ class _Loop:
         total, count = 0.0, 0
         for idx in self._batches(len(split), epoch):
             batch = split.take(self.world.shard(idx)).to(self.device)
-            losses = sample_losses(kind, self.ddp(batch.images), batch, self.spec, self.model.head, c.parameter_space)
+            params = self.ddp(batch.images)
+            if not torch.isfinite(params).all():  # the losses would refuse them with a message about their input
+                raise RunError(f"epoch {epoch}: the network's outputs are not finite; lower --lr")
+            losses = sample_losses(kind, params, batch, self.spec, self.model.head, c.parameter_space)
             loss = losses.sum() * (self.world.size / len(idx))  # DDP averages: the global batch mean
             if not torch.isfinite(loss):
                 raise RunError(f"epoch {epoch}: the {kind} loss is {loss.item()}; lower --lr")
