@@ -95,9 +95,16 @@ def test_bad_source_is_reported(tmp_path):
 
     with pytest.raises(FileNotFoundError, match="a-MNIST folder"):
         import_amnist(tmp_path)
-    (tmp_path / "bad.json").write_text('{"Path": 3}')
-    with pytest.raises(ValueError, match="not an a-MNIST trajectory file"):
-        read_trajectory(tmp_path / "bad.json")
+    for text, message in (('{"Path": 3}', r"bad.json: field 'Path' must be text, got 3"),
+                          ('[1]', r"bad.json: not an a-MNIST trajectory file \(a JSON object was expected\)"),
+                          ('{"Path": "[1, 2, 3], [4, 5, 6]", "Image number": 7, "Image shape": "three"}',
+                           r"bad.json: field 'Image shape' must be a whole number, got 'three'"),
+                          ('{"Path": "[1, 2, 3], [4, 5", "Image number": 7, "Image shape": 3}',
+                           r"bad.json: field 'Path' is not a list of \[x, y, t\] triples"),
+                          ('{"Path": 3', "not an a-MNIST trajectory file")):
+        (tmp_path / "bad.json").write_text(text)
+        with pytest.raises(ValueError, match=message):
+            read_trajectory(tmp_path / "bad.json")
 
 
 def test_the_dissertations_a_mnist_has_its_own_test_share():
