@@ -97,6 +97,10 @@ def _setup(case: str, w: Path) -> None:
         doc = json.loads(arrays["manifest"].tobytes())
         doc["arm"]["elbow_colour"] = "red"
         np.savez(w / "t.npz", **{**arrays, "manifest": np.frombuffer(json.dumps(doc).encode(), np.uint8)})
+    elif case == "linked-prediction":
+        (w / "precious.txt").write_text("keep me")
+        (w / "p").mkdir()
+        (w / "p" / "x.csv").symlink_to(w / "precious.txt")
     elif case == "giant-png":
         (w / "giant.png").write_bytes(_png_header(100_000, 100_000))
     elif case == "blank-png":
@@ -192,6 +196,8 @@ CASES = {
     "an output file that is a symbolic link": (GPR, "linked-output", 1, r"gpr.json is a symlink"),
     "throwing dataset with an unknown arm field": (["throw-rl", "latent", "--data", "t.npz", "--out", "o"], "arm-field",
                                                    1, r"t.npz: the manifest's arm is invalid: .*elbow_colour"),
+    "a prediction output that is a symbolic link": (["eval", "predict", "x.png", "--run", "run", "--out", "p"],
+                                                    "linked-prediction", 1, r"p/x.csv is a symbolic link"),
     "the same run twice": (["eval", "compare", "run", "./run", "--data", "d.npz", "--out", "c"], None, 1,
                            "compare: run given more than once; compare different runs"),
     "digit dataset given to throw-rl rl": (["throw-rl", "rl", "--data", "d.npz", "--latent", "lat", "--out", "o",

@@ -71,7 +71,11 @@ def _check_outputs(out: Path, images: Sequence, stems: list[str]) -> None:
         for p in paths:
             if p.resolve() in inputs:
                 raise EvaluationError(f"{p} would replace the input image {p}: choose another --out")
-        existing = [p for p in paths if p.exists() or p.is_symlink()]
+        for p in paths:
+            if p.is_symlink():
+                raise EvaluationError(f"{p} is a symbolic link: remove it or choose another --out (a prediction "
+                                      "is written as a regular file)")
+        existing = [p for p in paths if p.exists()]
         if existing and not _is_prediction(out / f"{stem}.json"):
             raise EvaluationError(f"{existing[0]} exists and is not an output of eval predict: choose another --out "
                                   "or remove it")
