@@ -201,5 +201,5 @@ def test_json_nested_thousands_deep_or_too_big_is_an_error_naming_the_file(tmp_p
     (tmp_path / "step" / "step.json").write_text(deep)
     assert finished(tmp_path / "step", "key") is None  # redone, not a crash
     (tmp_path / "t.json").write_text(json.dumps({"Path": deep[1:-1], "Image number": 1, "Image shape": 3}))
-    with pytest.raises(ValueError, match="t.json: not an a-MNIST trajectory file"):
+    with pytest.raises(ValueError, match=r"t.json: field 'Path' is not a list .*its JSON is nested too deep"):
         read_trajectory(tmp_path / "t.json")
