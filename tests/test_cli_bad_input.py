@@ -1,8 +1,8 @@
 """Bad input to the learning commands, one row per case: the command line, the files it is given,
 the exit code and the message it must print. Every case ends in a clear error (no traceback, no
 exception escaping the command), and the folder the command ran in holds afterwards exactly the
-files it held before: nothing half-written, nothing lost. Gigantic sizes are declared, never
-allocated."""
+files and folders it held before: nothing half-written, nothing lost, no empty output folder.
+Gigantic sizes are declared, never allocated."""
 
 from __future__ import annotations
 
@@ -109,6 +109,11 @@ def _setup(case: str, w: Path) -> None:
         _edit_weights(w / "run" / "best.pt", _grow)
     elif case == "nan-weights":
         _edit_weights(w / "run" / "best.pt", lambda v: v * float("nan") if v.is_floating_point() else v)
+    elif case == "huge-scale":  # finite weights, a head that maps every output 1e12 times too far
+        ckpt = torch.load(w / "run" / "best.pt", weights_only=True)
+        (key,) = [k for k in ckpt["state_dict"] if k.endswith("head.scale")]
+        ckpt["state_dict"][key] = ckpt["state_dict"][key] * 1e12
+        torch.save(ckpt, w / "run" / "best.pt")
     elif case == "ae-pickle":
         (w / "lat" / "ae-tanh.pt").write_bytes(pickle.dumps({"state_dict": 1}))
     elif case == "ae-shape":
@@ -169,6 +174,11 @@ CASES = {
                                    "holds the weights of another network than the cimednet"),
     "NaN weights": (["eval", "predict", "x.png", "--run", "run", "--out", "p"], "nan-weights", 1,
                     "holds NaN or inf weights"),
+    "standardisation scale x 1e12": (["eval", "run", "run", "--data", "d.npz"], "huge-scale", 1,
+                                     r"writes \d+ of \d+ paths farther than 100 image sides \(4,000 px\) from its "
+                                     r"40 px image, up to .*e\+1\d px: its weights or the standardisation of its head"),
+    "predict with a standardisation scale x 1e12": (["eval", "predict", "x.png", "--run", "run", "--out", "p"],
+                                                    "huge-scale", 1, r"writes 1 of 1 paths farther than 100 image"),
     "predict --duration 1e9": (["eval", "predict", "x.png", "--run", "run", "--out", "p", "--duration", "1e9"], None,
                                1, "--duration must be positive and at most 60 s"),
     "run config without its spec": (["eval", "run", "run", "--data", "d.npz"], "no-spec", 1,
@@ -206,8 +216,9 @@ CASES = {
 }
 
 
-def _listing(folder: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+def _listing(folder: Path) -> dict[str, bytes | None]:
+    """Every file's bytes and every folder (None) under ``folder``: a refusal leaves no empty --out."""
+    return {str(p.relative_to(folder)): p.read_bytes() if p.is_file() else None for p in sorted(folder.rglob("*"))}
 
 
 @pytest.mark.parametrize("case", list(CASES))

@@ -199,8 +199,14 @@ def test_augmentation_lowers_the_throwing_error(throws, tmp_path):
     res = runner.invoke(app, ["throw-rl", "augment", "--data", str(throws), "--latent", str(tmp_path / "lat"),
                               "--out", str(tmp_path / "aug"), "--repetitions", "1", "--additions", "4"])
     assert res.exit_code == 0, res.output
-    assert set(json.loads((tmp_path / "aug" / "aug.json").read_text())["summary"]) == {"dmp", "pca", "ae-tanh"}
-    assert len((tmp_path / "aug" / "aug.csv").read_text().splitlines()) == 1 + 3 * 4
+    summary = json.loads((tmp_path / "aug" / "aug.json").read_text())["summary"]
+    assert set(summary) == {"dmp", "pca", "ae-tanh"}
+    rows = [r.split(",") for r in (tmp_path / "aug" / "aug.csv").read_text().splitlines()[1:]]
+    assert len(rows) == 3 * 4
+    for space, s in summary.items():  # 4 additions: the "first" mean is over those 4, named as such
+        assert s["first_n"] == 4 and "first_10_mean_m" not in s
+        assert s["first_mean_m"] == pytest.approx(np.mean([float(r[3]) for r in rows if r[0] == space]), rel=1e-5)
+    assert "first 4 added" in (tmp_path / "aug" / "aug.md").read_text()
 
 
 def test_latent_files_round_trip_and_an_unversioned_folder_still_loads(tmp_path):

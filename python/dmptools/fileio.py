@@ -172,6 +172,26 @@ def writable_dir(path: str | os.PathLike, error: type[Exception] = ValueError, f
     return path
 
 
+@contextmanager
+def output_dir(path: str | os.PathLike, error: type[Exception] = ValueError, files: tuple[str, ...] = ()
+               ) -> Iterator[Path]:
+    """The output folder of a command, created and checked by :func:`writable_dir` before any
+    work; the folders this call created (``path`` and missing parents) are removed again if the
+    work fails (a refused input, an interrupt) before anything was written into them, so a
+    refusal leaves no empty ``--out``."""
+    path = Path(path)
+    created = [d for d in (path, *path.parents) if not d.exists()]  # deepest first
+    try:
+        writable_dir(path, error, files)
+        yield path
+    except BaseException:
+        for d in created:
+            if not d.is_dir() or d.is_symlink() or any(d.iterdir()):
+                break
+            d.rmdir()
+        raise
+
+
 def write_atomic(path: str | os.PathLike, data: bytes | str) -> Path:
     """``data`` (text as UTF-8) written to ``path`` through :func:`atomic_file`."""
     with atomic_file(path) as f:

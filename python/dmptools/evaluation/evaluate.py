@@ -23,6 +23,7 @@ ROLLOUT_FIELDS = ("n_dims", "n_basis", "alpha_z", "beta_z", "alpha_x", "centers"
                   "scale_forcing", "dt")  # what decides a rollout; fit settings may differ
 ALDMP_POINTS = 200
 MAX_ROLLOUT_S = 60.0  # see rollout_samples
+PLAUSIBLE_REACH = 100  # image sides: how far from its image a path may go before the network is called broken
 
 
 class EvaluationError(ValueError):
@@ -96,6 +97,24 @@ def predicted_paths(run: Run, params: np.ndarray) -> list[np.ndarray]:
     return out
 
 
+def check_plausible(run: Run, paths: list, side: int) -> None:
+    """Refuses paths that go more than ``PLAUSIBLE_REACH`` image sides from their image: no
+    network that learned to write does that, but a damaged head (a standardisation scale off by
+    orders of magnitude) or a diverged training with finite weights does, and its DTW errors of
+    1e12 px would otherwise be reported as if measured."""
+    reach = np.array([np.abs(np.asarray(p, np.float64) - side / 2).max(initial=0.0) for p in paths])
+    bound = PLAUSIBLE_REACH * side
+    far = ~(reach <= bound)  # NaN counts as far
+    if far.any():
+        finite = reach[far][np.isfinite(reach[far])]
+        worst = f"{finite.max():.3g} px" if len(finite) else "NaN"
+        raise EvaluationError(
+            f"the network of {run.path} writes {int(far.sum())} of {len(paths)} paths farther than "
+            f"{PLAUSIBLE_REACH} image sides ({bound:,} px) from its {side} px image, up to {worst}: "
+            "its weights or the standardisation of its head (mean, scale) are implausible (a damaged "
+            "checkpoint or a diverged training)")
+
+
 def dtw_errors(predicted: list, targets: list, step: float = 0.2, normalize: str = "lengths",
                threads: int = 0) -> np.ndarray:
     """DTW between each predicted and target path, both resampled at ``step`` px (2.5.3)."""
@@ -142,6 +161,7 @@ def evaluate(run: Run, data: DigitDataset, split: str = "test", size: int | None
             progress(len(chunk))
     params = np.concatenate(params)
     predicted = predicted_paths(run, params)
+    check_plausible(run, predicted, int(images.shape[1]))
     errors = dtw_errors(predicted, targets, step, normalize, threads)
     return Evaluation(index, data.labels[index], errors, predicted, targets, images, int(images.shape[1]),
                       np.asarray(offsets, np.float64), frame)

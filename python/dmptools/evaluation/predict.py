@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from dmptools.evaluation import figures
-from dmptools.evaluation.evaluate import MAX_ROLLOUT_S, EvaluationError, rollout_samples
+from dmptools.evaluation.evaluate import MAX_ROLLOUT_S, EvaluationError, check_plausible, rollout_samples
 from dmptools.evaluation.images import find_sheet, network_input, read_grey
 from dmptools.fileio import atomic_file
 from dmptools.primitives import DMP
@@ -101,20 +101,21 @@ def predict_images(run_dir: str | os.PathLike, images: Sequence[str | os.PathLik
         raise EvaluationError("two images have the same name: their outputs would overwrite each other")
     out = Path(out)
     _check_outputs(out, images, stems)
-    out.mkdir(parents=True, exist_ok=True)
-    results = []
     digit = run.frame == "digit"
     side = int(_settings(run).get("image_size", run.model.image_size)) if digit else sheet_size(run)
-    for path, stem, x in zip(images, stems, inputs):
-        params = run.predict(x[None])[0]
-        t, y = trajectory(run.spec, params, duration)
+    params = [run.predict(x[None])[0] for x in inputs]
+    movements = [trajectory(run.spec, p, duration) for p in params]
+    check_plausible(run, [y for _, y in movements], max(side, *(max(x.shape) for x in inputs)))
+    out.mkdir(parents=True, exist_ok=True)
+    results = []
+    for path, stem, x, p, (t, y) in zip(images, stems, inputs, params, movements):
         frame = (f"pixels of a {side} x {side} digit image (the digit's own frame, wherever it is in the input)"
                  if digit else f"pixels of the {x.shape[1]} x {x.shape[0]} network input")
         buf = io.StringIO()
         np.savetxt(buf, np.column_stack([t, y]), delimiter=",", header="t,x,y", comments="", fmt="%.6f")
         doc = {"format": PRIMITIVE_FORMAT, "version": 1, "image": str(path), "run": str(run_dir),
                "frame": f"{frame}, x = column, y = row (down)",
-               "sheet": sheet, "spec": run.spec.to_dict(), "params": params.tolist(),
+               "sheet": sheet, "spec": run.spec.to_dict(), "params": p.tolist(),
                "duration_s": float(t[-1])}
         for name, content in ((f"{stem}.csv", buf.getvalue().encode()),
                               (f"{stem}.json", (json.dumps(doc, indent=2) + "\n").encode())):

@@ -7,8 +7,7 @@ import csv
 import io
 import json
 import os
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -17,29 +16,9 @@ from dmptools.digits.dataset import load_dataset
 from dmptools.evaluation import figures, legibility, realwriting
 from dmptools.evaluation.evaluate import Evaluation, EvaluationError, evaluate
 from dmptools.evaluation.stats import anova_tukey, format_p, paired_t_test, repeated_anova, summarize, t_test
-from dmptools.fileio import file_sha256, writable_dir, write_atomic
+from dmptools.fileio import file_sha256, output_dir, write_atomic
 from dmptools.parallel import check_parallel
 from dmptools.training.run import load_run
-
-
-@contextmanager
-def _output_dir(path: Path, files: tuple[str, ...]) -> Iterator[Path]:
-    """The output folder, created (or refused in one line, as is any of the ``files`` it will
-    hold that cannot be written) before any work; a folder this call created is removed again if
-    the work fails before anything is written into it."""
-    existed = path.exists()
-    try:
-        writable_dir(path, EvaluationError, files)
-    except EvaluationError:
-        if not existed and path.is_dir() and not any(path.iterdir()):
-            path.rmdir()
-        raise
-    try:
-        yield path
-    except BaseException:
-        if not existed and path.is_dir() and not any(path.iterdir()):
-            path.rmdir()
-        raise
 
 
 def errors_csv(ev: Evaluation, size: int | None = None, baseline: np.ndarray | None = None) -> str:
@@ -81,7 +60,8 @@ def evaluate_run(run_dir: str | os.PathLike, data_path: str | os.PathLike, split
     data_path = Path(data_path)
     data = load_dataset(data_path)
     out = Path(out) if out is not None else Path(run_dir) / "eval" / data_path.stem
-    with _output_dir(out, ("errors.csv", "sizes.csv", "sizes.png", "overlay.png", "summary.json", "report.md")) as out:
+    files = ("errors.csv", "sizes.csv", "sizes.png", "overlay.png", "summary.json", "report.md")
+    with output_dir(out, EvaluationError, files) as out:
         return _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, threads, progress, total,
                               judge_cache)
 
@@ -195,7 +175,7 @@ def compare_runs(run_dirs: Sequence[str | os.PathLike], data_path: str | os.Path
     names = list(names) if names else [Path(r).name for r in run_dirs]
     if len(set(names)) != len(names):
         names = [str(r) for r in run_dirs]
-    with _output_dir(Path(out) if out is not None else Path(f"comparison-{data_path.stem}"),
+    with output_dir(Path(out) if out is not None else Path(f"comparison-{data_path.stem}"), EvaluationError,
                      ("compare.json", "compare.md")) as out:
         errors = {}
         for name, r in zip(names, run_dirs):

@@ -15,8 +15,8 @@ from dmptools.experiments import verdicts as v
 from dmptools.experiments.configs import Scale
 from dmptools.experiments.runner import Step
 from dmptools.experiments.sections import Section, section, seed_suffix
-from dmptools.experiments.throwing import (GP_MODEL_NAMES, GPR_NAMES, RL_NAMES, augment_table, gpr_table,
-                                          latent_table, rl_table)
+from dmptools.experiments.throwing import (GP_MODEL_NAMES, GPR_NAMES, RL_NAMES, augment_table, first_mean,
+                                          gpr_table, latent_table, rl_table)
 from dmptools.experiments.verdicts import Sample, Verdict
 
 
@@ -252,8 +252,8 @@ def fig_3_14_checks(cells: dict[str, Sample]) -> list[Verdict]:
 def fig_3_14_report(res: dict, sc: Scale, ctx: dict) -> Section:
     runs = _augments(res, sc)
     if len(runs) > 1:
-        shown = {k: {**runs[0][k], **{m: statistics.fmean(r[k][m] for r in runs)
-                                      for m in ("first_10_mean_m", "last_mean_m")}} for k in RL_NAMES}
+        shown = {k: {**runs[0][k], "first_mean_m": statistics.fmean(first_mean(r[k]) for r in runs),
+                     "last_mean_m": statistics.fmean(r[k]["last_mean_m"] for r in runs)} for k in RL_NAMES}
     else:
         shown = runs[0]
     lines = [f"{sc.augment.repetitions} repetitions per space, 4 initial throws, {sc.augment.additions} added "

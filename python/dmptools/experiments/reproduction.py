@@ -14,7 +14,7 @@ from dmptools.experiments import chapter2, chapter3, realwriting
 from dmptools.experiments.configs import SCALES, Scale
 from dmptools.experiments.runner import ReproduceError, Step, run_plan, step_seconds
 from dmptools.experiments.sections import Experiment, Section
-from dmptools.fileio import folder_lock, writable_dir, write_atomic
+from dmptools.fileio import folder_lock, output_dir, write_atomic
 from dmptools.parallel import check_parallel
 
 __all__ = ["EXPERIMENTS", "SCALES", "ReproduceError", "default_amnist", "plan", "reproduce", "settings"]
@@ -104,23 +104,24 @@ def reproduce(out: str | os.PathLike, scale: str = "demo", only: Sequence[str] =
     chosen, skipped, steps = plan(scale, only, amnist, seeds)
     if not chosen:
         raise ReproduceError("nothing to run: " + "; ".join(skipped))
-    out = writable_dir(out, ReproduceError)
-    sc = settings(scale, seeds)
-    ctx = {"amnist": Path(amnist).resolve() if amnist is not None else None, "steps": out / "steps"}
-    with folder_lock(out, "reproduction", ReproduceError):
-        t0 = time.time()
-        results = run_plan(steps, out, jobs=jobs, threads=threads, force=force, events=events)
-        sections = {n: EXPERIMENTS[n].report(results, sc, ctx) for n in chosen}
-        seconds = step_seconds(out, [s.name for s in steps])
-        text = report_md(scale, sections, skipped, seeds)
-        write_atomic(out / "report.md", text)
-        summary = {"scale": scale, "seeds": seeds, "commit": _commit(), "seeds_per_cell": _seeds_per_cell(sc),
-                   "experiments": {n: {"held": s.held, "claim": s.claim,
-                                       "checks": [_plain(asdict(c)) for c in s.checks]} for n, s in sections.items()},
-                   "skipped": skipped, "step_seconds": seconds, "compute_hours": round(sum(seconds.values()) / 3600, 2),
-                   "wall_seconds_this_call": round(time.time() - t0, 1)}
-        write_atomic(out / "report.json", json.dumps(summary, indent=2) + "\n")
-    return out / "report.md"
+    with output_dir(out, ReproduceError) as out:
+        sc = settings(scale, seeds)
+        ctx = {"amnist": Path(amnist).resolve() if amnist is not None else None, "steps": out / "steps"}
+        with folder_lock(out, "reproduction", ReproduceError):
+            t0 = time.time()
+            results = run_plan(steps, out, jobs=jobs, threads=threads, force=force, events=events)
+            sections = {n: EXPERIMENTS[n].report(results, sc, ctx) for n in chosen}
+            seconds = step_seconds(out, [s.name for s in steps])
+            text = report_md(scale, sections, skipped, seeds)
+            write_atomic(out / "report.md", text)
+            experiments = {n: {"held": s.held, "claim": s.claim, "checks": [_plain(asdict(c)) for c in s.checks]}
+                           for n, s in sections.items()}
+            summary = {"scale": scale, "seeds": seeds, "commit": _commit(), "seeds_per_cell": _seeds_per_cell(sc),
+                       "experiments": experiments, "skipped": skipped, "step_seconds": seconds,
+                       "compute_hours": round(sum(seconds.values()) / 3600, 2),
+                       "wall_seconds_this_call": round(time.time() - t0, 1)}
+            write_atomic(out / "report.json", json.dumps(summary, indent=2) + "\n")
+        return out / "report.md"
 
 
 def _verdict(s: Section) -> str:

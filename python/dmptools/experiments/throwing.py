@@ -22,7 +22,7 @@ import torch
 
 from dmptools.experiments.configs import GPR, RL, Augment, Latent
 from dmptools.experiments.published import TABLE_3_1, TABLE_3_2
-from dmptools.fileio import save_figure, writable_dir, write_atomic
+from dmptools.fileio import output_dir, save_figure, write_atomic
 from dmptools.parallel import check_parallel, stop_workers
 from dmptools.throwing.dataset import load_dataset
 from dmptools.throwing.latent import FILES as LATENT_FILES
@@ -35,39 +35,39 @@ def latent_experiment(data_path: str | os.PathLike, out: str | os.PathLike, conf
                       progress: Callable[[str], None] | None = None) -> dict:
     """Writes latent.md, latent.json, latent.csv (per test DMP), latent.png and the fitted spaces
     (ae-tanh.pt, ae-linear.pt: tensors only; pca.npz) into ``out``. Returns the table."""
-    out = writable_dir(out, files=("latent.md", "latent.json", "latent.csv", "latent.png", *LATENT_FILES))
-    epochs, patience, seed = config.epochs, config.patience, config.seed
-    data = load_dataset(data_path)
-    P = data.dmp_params
-    train, val, test = (P[data.split == k] for k in (0, 1, 2))
-    if min(len(train), len(val), len(test)) < 5:
-        raise ValueError(f"the dataset's splits are too small ({len(train)}, {len(val)}, {len(test)} throws)")
-    spaces = {"pca": fit_pca(train)}
-    for act in ("tanh", "linear"):
-        if progress:
-            progress(f"training the {act} autoencoder")
-        spaces[f"ae-{act}"] = fit_autoencoder(train, val, act, epochs=epochs, patience=patience, seed=seed)
-    errors = {k: reproduction_errors(data.spec, test, s.decode(s.encode(test))) for k, s in spaces.items()}
-    table = {k: {"mean_rad": float(e.mean()), "std_rad": float(e.std(ddof=1)), "n_test": int(len(e)),
-                 "published": TABLE_3_1[k]} for k, e in errors.items()}
-    result = {"dataset": str(Path(data_path).resolve()), "n_train": len(train), "n_val": len(val),
-              "epochs": epochs, "patience": patience, "seed": seed, "table_3_1": table}
-    write_atomic(out / "latent.json", (json.dumps(result, indent=2) + "\n").encode())
-    lines = ["# Reproduction errors of the latent spaces (Table 3.1)", "",
-             f"Test split: {len(test)} throws; eq. (3.32), mean ± std over the test DMPs, joint space.", "",
-             *latent_table(table)]
-    write_atomic(out / "latent.md", ("\n".join(lines) + "\n\n![latent space](latent.png)\n").encode())
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["test_index", "distance", "height", *(f"error_{k}_rad" for k in errors)])
-    targets = data.targets[data.split == 2]
-    for i in range(len(test)):
-        w.writerow([i, f"{targets[i, 0]:.4f}", f"{targets[i, 1]:.4f}", *(f"{errors[k][i]:.6g}" for k in errors)])
-    write_atomic(out / "latent.csv", buf.getvalue().encode())
-    for name, content in latent_space_files(spaces).items():
-        write_atomic(out / name, content)
-    _latent_figure(spaces["ae-tanh"].encode(P), data.targets[:, 0], out / "latent.png")
-    return result
+    with output_dir(out, files=("latent.md", "latent.json", "latent.csv", "latent.png", *LATENT_FILES)) as out:
+        epochs, patience, seed = config.epochs, config.patience, config.seed
+        data = load_dataset(data_path)
+        P = data.dmp_params
+        train, val, test = (P[data.split == k] for k in (0, 1, 2))
+        if min(len(train), len(val), len(test)) < 5:
+            raise ValueError(f"the dataset's splits are too small ({len(train)}, {len(val)}, {len(test)} throws)")
+        spaces = {"pca": fit_pca(train)}
+        for act in ("tanh", "linear"):
+            if progress:
+                progress(f"training the {act} autoencoder")
+            spaces[f"ae-{act}"] = fit_autoencoder(train, val, act, epochs=epochs, patience=patience, seed=seed)
+        errors = {k: reproduction_errors(data.spec, test, s.decode(s.encode(test))) for k, s in spaces.items()}
+        table = {k: {"mean_rad": float(e.mean()), "std_rad": float(e.std(ddof=1)), "n_test": int(len(e)),
+                     "published": TABLE_3_1[k]} for k, e in errors.items()}
+        result = {"dataset": str(Path(data_path).resolve()), "n_train": len(train), "n_val": len(val),
+                  "epochs": epochs, "patience": patience, "seed": seed, "table_3_1": table}
+        write_atomic(out / "latent.json", (json.dumps(result, indent=2) + "\n").encode())
+        lines = ["# Reproduction errors of the latent spaces (Table 3.1)", "",
+                 f"Test split: {len(test)} throws; eq. (3.32), mean ± std over the test DMPs, joint space.", "",
+                 *latent_table(table)]
+        write_atomic(out / "latent.md", ("\n".join(lines) + "\n\n![latent space](latent.png)\n").encode())
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["test_index", "distance", "height", *(f"error_{k}_rad" for k in errors)])
+        targets = data.targets[data.split == 2]
+        for i in range(len(test)):
+            w.writerow([i, f"{targets[i, 0]:.4f}", f"{targets[i, 1]:.4f}", *(f"{errors[k][i]:.6g}" for k in errors)])
+        write_atomic(out / "latent.csv", buf.getvalue().encode())
+        for name, content in latent_space_files(spaces).items():
+            write_atomic(out / name, content)
+        _latent_figure(spaces["ae-tanh"].encode(P), data.targets[:, 0], out / "latent.png")
+        return result
 
 
 def _latent_figure(z: np.ndarray, distance: np.ndarray, path: Path) -> None:
@@ -106,35 +106,35 @@ def gpr_table_experiment(latent_dir: str | os.PathLike, out: str | os.PathLike, 
     from dmptools.throwing.gpr import gpr_experiment
     from dmptools.throwing.latent import load_latent_spaces
 
-    out = writable_dir(out, files=("gpr.json", "gpr.md", "gpr.csv", "gpr.png"))
-    spaces = load_latent_spaces(latent_dir)
-    res = gpr_experiment({"ae-tanh": spaces["ae-tanh"], "pca": spaces["pca"]}, seed=seed, progress=progress,
-                         n_train=n_train, n_test=n_test, models=models)
-    tables = {m: {k: {"mean_m": float(v["errors"].mean()), "std_m": float(v["errors"].std(ddof=1)),
-                      "n_test": int(len(v["errors"])), "n_train": v["n_train"], "kernel": v["kernel"],
-                      "published": TABLE_3_2[k]} for k, v in r.items()} for m, r in res.items()}
-    table = tables[models[0]]
-    write_atomic(out / "gpr.json", json.dumps({"latent": str(Path(latent_dir).resolve()), "seed": seed,
-                                               "models": list(models), "table_3_2": table,
-                                               "by_model": tables}, indent=2) + "\n")
-    lines = ["# GPR throwing errors (Table 3.2)", "",
-             "Distance between the target and the closest point of the simulated ball flight, m; "
-             f"{n_test} x {n_test} test targets.", ""]
-    for m in models:
-        lines += [f"GP model: {GP_MODEL_NAMES[m]}.", "", *gpr_table(tables[m]), ""]
-    write_atomic(out / "gpr.md", "\n".join(lines) + "\n![errors](gpr.png)\n")
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    first = res[models[0]]
-    test = next(iter(first.values()))["test"]
-    columns = [(m, k, f"error_{k}_m" if m == models[0] else f"error_{k}_{m}_m") for m in models for k in first]
-    w.writerow(["distance", "height", *(c for _, _, c in columns)])
-    for i in range(len(test)):
-        w.writerow([f"{test[i, 0]:.4f}", f"{test[i, 1]:.4f}",
-                    *(f"{res[m][k]['errors'][i]:.6g}" for m, k, _ in columns)])
-    write_atomic(out / "gpr.csv", buf.getvalue())
-    _gpr_figure(first, out / "gpr.png")
-    return {"table_3_2": table, "by_model": tables}
+    with output_dir(out, files=("gpr.json", "gpr.md", "gpr.csv", "gpr.png")) as out:
+        spaces = load_latent_spaces(latent_dir)
+        res = gpr_experiment({"ae-tanh": spaces["ae-tanh"], "pca": spaces["pca"]}, seed=seed, progress=progress,
+                             n_train=n_train, n_test=n_test, models=models)
+        tables = {m: {k: {"mean_m": float(v["errors"].mean()), "std_m": float(v["errors"].std(ddof=1)),
+                          "n_test": int(len(v["errors"])), "n_train": v["n_train"], "kernel": v["kernel"],
+                          "published": TABLE_3_2[k]} for k, v in r.items()} for m, r in res.items()}
+        table = tables[models[0]]
+        write_atomic(out / "gpr.json", json.dumps({"latent": str(Path(latent_dir).resolve()), "seed": seed,
+                                                   "models": list(models), "table_3_2": table,
+                                                   "by_model": tables}, indent=2) + "\n")
+        lines = ["# GPR throwing errors (Table 3.2)", "",
+                 "Distance between the target and the closest point of the simulated ball flight, m; "
+                 f"{n_test} x {n_test} test targets.", ""]
+        for m in models:
+            lines += [f"GP model: {GP_MODEL_NAMES[m]}.", "", *gpr_table(tables[m]), ""]
+        write_atomic(out / "gpr.md", "\n".join(lines) + "\n![errors](gpr.png)\n")
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        first = res[models[0]]
+        test = next(iter(first.values()))["test"]
+        columns = [(m, k, f"error_{k}_m" if m == models[0] else f"error_{k}_{m}_m") for m in models for k in first]
+        w.writerow(["distance", "height", *(c for _, _, c in columns)])
+        for i in range(len(test)):
+            w.writerow([f"{test[i, 0]:.4f}", f"{test[i, 1]:.4f}",
+                        *(f"{res[m][k]['errors'][i]:.6g}" for m, k, _ in columns)])
+        write_atomic(out / "gpr.csv", buf.getvalue())
+        _gpr_figure(first, out / "gpr.png")
+        return {"table_3_2": table, "by_model": tables}
 
 
 GP_MODEL_NAMES = {"dissertation": "one GP per parameter, additive kernel (3.13), as in the dissertation",
@@ -260,34 +260,34 @@ def rl_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, o
     never hit), in the same order of (target, session) for every space: sessions of one (target,
     session) share their random seed."""
     check_parallel("jobs", jobs)
-    out = writable_dir(out, files=("rl.csv", "rl.json", "rl.md", "rl.png"))
-    runs, max_rollouts = config.runs, config.max_rollouts
-    work = [(s, ti, r, max_rollouts, config.seed) for s in RL_SIGMA for ti in range(len(RL_TARGETS))
-            for r in range(runs)]
-    results = _run_jobs(_rl_job, work, (str(data_path), str(latent_dir), tuple(start)), jobs, progress)
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["space", "target_distance", "target_height", "run", "rollout", "miss_m"])
-    for space, ti, run, misses, _ in results:
-        for i, m in enumerate(misses):
-            w.writerow([space, *RL_TARGETS[ti], run, i + 1, f"{m:.6g}"])
-    write_atomic(out / "rl.csv", buf.getvalue().encode())
-    summary = {}
-    for space in RL_SIGMA:
-        hits = [h if h is not None else max_rollouts for s, _, _, _, h in results if s == space]
-        n_hit = sum(1 for s, _, _, _, h in results if s == space and h is not None)
-        summary[space] = {"rollouts_to_first_hit_mean": float(np.mean(hits)), "std": float(np.std(hits, ddof=1))
-                          if len(hits) > 1 else 0.0, "hit_share": n_hit / len(hits), "sessions": len(hits),
-                          "first_hits": hits}
-    write_atomic(out / "rl.json", (json.dumps({"targets": RL_TARGETS, "runs": runs, "max_rollouts": max_rollouts,
-                                          "seed": config.seed, "sigma": RL_SIGMA, "summary": summary},
-                                         indent=2) + "\n").encode())
-    lines = ["# Reinforcement learning in the three spaces (Figs. 3.9, 3.10)", "",
-             f"{len(RL_TARGETS)} targets x {runs} sessions per space, at most {max_rollouts} rollouts; a hit is a "
-             "miss under 2 cm (sessions without a hit count as the maximum).", "", *rl_table(summary)]
-    write_atomic(out / "rl.md", ("\n".join(lines) + "\n\n![convergence](rl.png)\n").encode())
-    _rl_figure(results, max_rollouts, summary, out / "rl.png")
-    return summary
+    with output_dir(out, files=("rl.csv", "rl.json", "rl.md", "rl.png")) as out:
+        runs, max_rollouts = config.runs, config.max_rollouts
+        work = [(s, ti, r, max_rollouts, config.seed) for s in RL_SIGMA for ti in range(len(RL_TARGETS))
+                for r in range(runs)]
+        results = _run_jobs(_rl_job, work, (str(data_path), str(latent_dir), tuple(start)), jobs, progress)
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["space", "target_distance", "target_height", "run", "rollout", "miss_m"])
+        for space, ti, run, misses, _ in results:
+            for i, m in enumerate(misses):
+                w.writerow([space, *RL_TARGETS[ti], run, i + 1, f"{m:.6g}"])
+        write_atomic(out / "rl.csv", buf.getvalue().encode())
+        summary = {}
+        for space in RL_SIGMA:
+            hits = [h if h is not None else max_rollouts for s, _, _, _, h in results if s == space]
+            n_hit = sum(1 for s, _, _, _, h in results if s == space and h is not None)
+            summary[space] = {"rollouts_to_first_hit_mean": float(np.mean(hits)), "std": float(np.std(hits, ddof=1))
+                              if len(hits) > 1 else 0.0, "hit_share": n_hit / len(hits), "sessions": len(hits),
+                              "first_hits": hits}
+        write_atomic(out / "rl.json", (json.dumps({"targets": RL_TARGETS, "runs": runs, "max_rollouts": max_rollouts,
+                                              "seed": config.seed, "sigma": RL_SIGMA, "summary": summary},
+                                             indent=2) + "\n").encode())
+        lines = ["# Reinforcement learning in the three spaces (Figs. 3.9, 3.10)", "",
+                 f"{len(RL_TARGETS)} targets x {runs} sessions per space, at most {max_rollouts} rollouts; a hit is a "
+                 "miss under 2 cm (sessions without a hit count as the maximum).", "", *rl_table(summary)]
+        write_atomic(out / "rl.md", ("\n".join(lines) + "\n\n![convergence](rl.png)\n").encode())
+        _rl_figure(results, max_rollouts, summary, out / "rl.png")
+        return summary
 
 
 def rl_table(summary: dict) -> list[str]:
@@ -348,31 +348,38 @@ def augmentation_experiment(data_path: str | os.PathLike, latent_dir: str | os.P
     """Algorithm 3.1 / Fig. 3.14 in the three spaces; aug.csv, aug.json, aug.md, aug.png in ``out``.
     Repetition r draws the same targets in every space (paired)."""
     check_parallel("jobs", jobs)
-    out = writable_dir(out, files=("aug.csv", "aug.json", "aug.md", "aug.png"))
-    repetitions, additions = config.repetitions, config.additions
-    work = [(s, r, additions, config.seed, config.model) for s in RL_SIGMA for r in range(repetitions)]
-    results = _run_jobs(_aug_job, work, (str(data_path), str(latent_dir), (2.5, 0.75)), jobs, progress)
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["space", "repetition", "added", "miss_m"])
-    for space, rep, misses in results:
-        for i, m in enumerate(misses):
-            w.writerow([space, rep, i + 1, f"{m:.6g}"])
-    write_atomic(out / "aug.csv", buf.getvalue().encode())
-    curves = {s: np.array([m for sp, _, m in results if sp == s]) for s in RL_SIGMA}
-    tail, first = max(1, additions // 5), min(10, additions)
-    summary = {s: {"first_10_mean_m": float(c[:, :first].mean()), "first_n": first,
-                   "last_mean_m": float(c[:, -tail:].mean()), "last_n": tail, "repetitions": len(c),
-                   "last_by_repetition": c[:, -tail:].mean(1).tolist()} for s, c in curves.items()}
-    write_atomic(out / "aug.json", json.dumps({"repetitions": repetitions, "additions": additions, "seed": config.seed,
-                                               "model": config.model, "summary": summary}, indent=2) + "\n")
-    lines = ["# Incremental dataset augmentation (Algorithm 3.1, Fig. 3.14)", "",
-             f"{repetitions} repetitions per space, 4 initial throws, {additions} random targets each; GP model: "
-             f"{GP_MODEL_NAMES[config.model]}.", "",
-             *augment_table(summary)]
-    write_atomic(out / "aug.md", ("\n".join(lines) + "\n\n![augmentation](aug.png)\n").encode())
-    _aug_figure(curves, out / "aug.png")
-    return summary
+    with output_dir(out, files=("aug.csv", "aug.json", "aug.md", "aug.png")) as out:
+        repetitions, additions = config.repetitions, config.additions
+        work = [(s, r, additions, config.seed, config.model) for s in RL_SIGMA for r in range(repetitions)]
+        results = _run_jobs(_aug_job, work, (str(data_path), str(latent_dir), (2.5, 0.75)), jobs, progress)
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["space", "repetition", "added", "miss_m"])
+        for space, rep, misses in results:
+            for i, m in enumerate(misses):
+                w.writerow([space, rep, i + 1, f"{m:.6g}"])
+        write_atomic(out / "aug.csv", buf.getvalue().encode())
+        curves = {s: np.array([m for sp, _, m in results if sp == s]) for s in RL_SIGMA}
+        tail, first = max(1, additions // 5), min(10, additions)
+        summary = {s: {"first_mean_m": float(c[:, :first].mean()), "first_n": first,
+                       "last_mean_m": float(c[:, -tail:].mean()), "last_n": tail, "repetitions": len(c),
+                       "last_by_repetition": c[:, -tail:].mean(1).tolist()} for s, c in curves.items()}
+        doc = {"repetitions": repetitions, "additions": additions, "seed": config.seed, "model": config.model,
+               "summary": summary}
+        write_atomic(out / "aug.json", json.dumps(doc, indent=2) + "\n")
+        lines = ["# Incremental dataset augmentation (Algorithm 3.1, Fig. 3.14)", "",
+                 f"{repetitions} repetitions per space, 4 initial throws, {additions} random targets each; GP model: "
+                 f"{GP_MODEL_NAMES[config.model]}.", "",
+                 *augment_table(summary)]
+        write_atomic(out / "aug.md", ("\n".join(lines) + "\n\n![augmentation](aug.png)\n").encode())
+        _aug_figure(curves, out / "aug.png")
+        return summary
+
+
+def first_mean(space: dict) -> float:
+    """A space's mean miss over its first ``first_n`` added throws (min(10, additions)); aug.json
+    files written before the key was named for what it holds call it ``first_10_mean_m``."""
+    return space["first_mean_m"] if "first_mean_m" in space else space["first_10_mean_m"]
 
 
 def augment_table(summary: dict) -> list[str]:
@@ -380,7 +387,7 @@ def augment_table(summary: dict) -> list[str]:
     some = next(iter(summary.values()))
     first, tail = some.get("first_n", 10), some["last_n"]
     return [f"| space | mean miss, first {first} added, m | mean miss, last {tail}, m |", "|---|---|---|",
-            *(f"| {RL_NAMES[k]} | {v['first_10_mean_m']:.3f} | {v['last_mean_m']:.3f} |" for k, v in summary.items())]
+            *(f"| {RL_NAMES[k]} | {first_mean(v):.3f} | {v['last_mean_m']:.3f} |" for k, v in summary.items())]
 
 
 def _aug_figure(curves: dict, path: Path) -> None:
