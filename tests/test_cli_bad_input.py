@@ -194,7 +194,7 @@ CASES = {
     "latent space of a newer version": (GPR, "latent-v2", 1, "latent-space format version 2"),
     "bad autoencoder with two workers": (RL + ["--jobs", "2"], "ae-pickle", 1, "ae-tanh.pt is not a readable"),
     "predict --out . over its input": (["eval", "predict", "x.png", "--run", "run", "--out", "."], None, 1,
-                                       r"x.png would replace the input image x.png: choose another --out"),
+                                       r"the output x.png is an input image: choose another --out"),
     "predict into a run directory": (["eval", "predict", "config.png", "--run", "run", "--out", "run"], "config-png", 1,
                                      r"run/config.json exists and is not an output of eval predict"),
     "noisy blank page": (["eval", "predict", "noisy.png", "--run", "run", "--out", "p"], "noisy-blank", 1,

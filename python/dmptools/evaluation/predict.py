@@ -70,8 +70,7 @@ def _check_outputs(out: Path, images: Sequence, stems: list[str]) -> None:
         paths = [out / f"{stem}{ext}" for ext in OUTPUTS]
         for p in paths:
             if p.resolve() in inputs:
-                raise EvaluationError(f"{p} would replace the input image {p}: choose another --out")
-        for p in paths:
+                raise EvaluationError(f"the output {p} is an input image: choose another --out")
             if p.is_symlink():
                 raise EvaluationError(f"{p} is a symbolic link: remove it or choose another --out (a prediction "
                                       "is written as a regular file)")

@@ -121,7 +121,7 @@ class GPR:
     n_train: int = 10
     n_test: int = 7
     seed: int = 0
-    models: tuple[str, ...] = ("dissertation", "shared")  # GP models (throwing.gpr.MODELS); the first is checked
+    models: tuple[str, ...] = ("dissertation", "shared")  # GP models (throwing.GP_MODELS); the first is checked
 
     def __post_init__(self):
         _counts(self, n_train=100, n_test=100)
@@ -151,7 +151,7 @@ class Augment:
     repetitions: int = 20
     additions: int = 50
     seed: int = 0  # offsets every repetition's seed: a replicate of the whole figure
-    model: str = "dissertation"  # the GP model (throwing.gpr.MODELS)
+    model: str = "dissertation"  # the GP model (throwing.GP_MODELS)
 
     def __post_init__(self):
         _counts(self, repetitions=10_000, additions=10_000)

@@ -7,7 +7,7 @@ the intended target (3.4.3: "slightly different for each representation"). GPR m
 to the representation's parameters. Test: the 7 x 7 targets in between the training targets, away
 from the edge, each predicted, decoded and executed.
 
-Two GP models (``MODELS``), both scikit-learn with hyperparameters by maximum likelihood:
+Two GP models (``GP_MODELS``), both scikit-learn with hyperparameters by maximum likelihood:
 
 - ``dissertation`` (the default): one GP per parameter (3.2.2: "theta_k is one of the parameters"),
   each with its own hyperparameters and the additive kernel (3.13)
@@ -56,7 +56,6 @@ def _closest_point(path: np.ndarray, target: np.ndarray) -> np.ndarray:
     return path[i]
 
 
-MODELS = GP_MODELS
 
 
 class AdditiveRBF(StationaryKernelMixin, Kernel):
@@ -112,10 +111,10 @@ class GPRMap:
 
 def fit_gpr(queries: np.ndarray, theta: np.ndarray, seed: int = 0, restarts: int = 2,
             model: str = "dissertation") -> GPRMap:
-    """GPR (3.12) from queries (n, 2) to parameters (n, k) with the GP ``model`` of ``MODELS``,
+    """GPR (3.12) from queries (n, 2) to parameters (n, k) with the GP ``model`` of ``GP_MODELS``,
     hyperparameters by maximum likelihood (``restarts`` random restarts of the optimiser)."""
-    if model not in MODELS:
-        raise ValueError(f"unknown GP model {model!r}: choose one of {', '.join(MODELS)}")
+    if model not in GP_MODELS:
+        raise ValueError(f"unknown GP model {model!r}: choose one of {', '.join(GP_MODELS)}")
     queries, theta = np.asarray(queries, dtype=np.float64), np.asarray(theta, dtype=np.float64)
     mean, scale = theta.mean(0), theta.std(0) + 1e-9 * (np.abs(theta).max() + 1.0)
     z = (theta - mean) / scale
@@ -144,8 +143,8 @@ def gpr_experiment(spaces: dict, arm: Arm | None = None, seed: int = 0, progress
     ``spaces`` ({name: LatentSpace}), for each GP model of ``models`` (fitted to the same training
     throws). Returns {model: {space: {"errors": (49,), "test": (49, 2), ...}}}."""
     for m in models:
-        if m not in MODELS:
-            raise ValueError(f"unknown GP model {m!r}: choose from {', '.join(MODELS)}")
+        if m not in GP_MODELS:
+            raise ValueError(f"unknown GP model {m!r}: choose from {', '.join(GP_MODELS)}")
     arm = arm or Arm()
     spec = throw_spec()
     train_targets, test_targets = grids(n_train, n_test)
