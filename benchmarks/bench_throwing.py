@@ -21,8 +21,8 @@ from scipy.optimize import minimize
 
 from dmptools.throwing import Arm, release
 from dmptools.throwing.dataset import generate_dataset
-from dmptools.throwing.optimal_release import ALPHA_RANGE, _seeds, solve_release
-from dmptools.throwing.throws import target_grid
+from dmptools.throwing.optimal_release import ALPHA_RANGE, _seeds, continue_release, solve_release
+from dmptools.throwing.throws import grid_shape, target_grid
 
 
 def numpy_cost(arm: Arm, x: np.ndarray, target: np.ndarray) -> float:
@@ -58,6 +58,9 @@ def main() -> None:
     t0 = time.perf_counter()
     ours = solve_release(arm, grid)
     release_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    continued = continue_release(arm, grid, grid_shape())
+    continued_s = time.perf_counter() - t0
     rng = np.random.default_rng(0)
     sample = rng.choice(len(grid), args.baseline_targets, replace=False)
     seeds = _seeds(arm, 6, 4)
@@ -70,9 +73,14 @@ def main() -> None:
     print("| step | dmptools | SciPy loop (scaled from a sample) | speed-up |\n|---|---|---|---|")
     print(f"| release (3.24), all targets | {release_s:.1f} s | {per_target * len(grid):.0f} s "
           f"({1e3 * per_target:.0f} ms per target x {len(grid)}) | {per_target * len(grid) / release_s:.0f}x |")
-    print(f"| whole dataset (release, timing, checks, DMP fits) | {total:.1f} s | | |")
+    print(f"| release (3.24) on one branch (continue_release), all targets | {continued_s:.1f} s | | |")
+    print(f"| whole dataset (continued release, timing, checks, DMP fits) | {total:.1f} s | | |")
     print(f"\nrelease cost, dmptools vs SciPy on {len(sample)} targets: median relative difference "
           f"{np.median(rel):+.1e}, worst {rel.max():+.1e} (negative: dmptools lower)")
+    gain = (ours.cost - continued.cost) / ours.cost
+    worse = -gain[gain < -1e-9]
+    print(f"continued release vs best minimum over the grid: cost lower at {(gain > 1e-9).sum()} targets, higher at "
+          f"{len(worse)} (by {np.median(worse) if len(worse) else 0:.1%}, median)")
     print(f"DMP fit error: max {data.dmp_error.max():.2e} rad, median {np.median(data.dmp_error):.2e} rad")
 
     from dmptools.throwing.sim import ThrowSimulator

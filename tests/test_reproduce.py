@@ -85,11 +85,13 @@ def test_a_second_run_does_no_work_and_gives_the_same_report(finished):
 
 def _started(out: Path, log: Path) -> tuple[subprocess.Popen, Path]:
     """`dmptools reproduce --scale test --out OUT` in a child process, once a step is done.
-    The child imports the dmptools this test imports (installed, or the source tree with its extension)."""
+    The child imports the dmptools this test imports (installed, or the source tree with its extension)
+    and runs beside OUT, where no ../shared/data/amnist is found: its plan is the one of
+    ``reproduce(out, "test", amnist=None)`` (with a-MNIST the step done first may be one that plan lacks)."""
     env = {**os.environ, "PYTHONPATH": str(Path(dmptools.__file__).parents[1])}
     with open(log, "w") as f:
         proc = subprocess.Popen([sys.executable, "-m", "dmptools", "reproduce", "--scale", "test", "--out", str(out)],
-                                env=env, stdout=f, stderr=subprocess.STDOUT)
+                                env=env, stdout=f, stderr=subprocess.STDOUT, cwd=out.parent)
     done = lambda: any((out / "steps").glob("*/step.json"))  # whichever step the scheduler ran first
     deadline = time.time() + 600  # a guard against a hung child, not a timing: a loaded machine is slow
     while not done() and time.time() < deadline and proc.poll() is None:

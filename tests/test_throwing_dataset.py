@@ -10,6 +10,8 @@ from dmptools.cli import app
 from dmptools.digits.dataset import DatasetError
 from dmptools.throwing import Arm, height_at
 from dmptools.throwing.dataset import generate_dataset, load_dataset
+from dmptools.throwing.optimal_release import (ALPHA_RANGE, _evaluate, continue_release, neighbour_changes,
+                                               solve_release)
 from dmptools.throwing.throws import generate_throws, target_grid
 
 
@@ -42,7 +44,7 @@ def test_throws_are_executable_and_hit_their_targets(data):
 def test_dmp_encoding(data):
     spec = data.spec
     assert spec.n_params == 67 and data.dmp_params.shape == (len(data), 67)
-    assert data.dmp_error.max() < 5e-3  # rad; docs/throwing.md has the measured figures
+    assert data.dmp_error.max() < 1e-3  # rad, at THROW_DT; docs/throwing.md has the measured figures
     j = 3
     y = spec.rollout(data.dmp_params[j], len(data.trajectories[j]))
     assert np.linalg.norm(y - data.trajectories[j], axis=1).max() == pytest.approx(data.dmp_error[j], rel=1e-3)
@@ -72,6 +74,42 @@ def test_file_round_trip_and_bad_files(data, tmp_path):
         bad.save(tmp_path / "bad.npz")
 
 
+def test_continued_releases_follow_one_branch_and_are_minima():
+    """A patch of the 3.4.1 grid where the best minimum of (3.24) jumps between branches (by
+    2 rad between targets 2 cm apart): the continued releases change smoothly, hit every
+    target, cost no more than the best minima found from 864 starts, and are local minima."""
+    arm, shape = Arm(), (8, 12)
+    targets = target_grid().reshape(96, 144, 2)[40:48, 36:48].reshape(-1, 2)
+    best, cont = solve_release(arm, targets), continue_release(arm, targets, shape)
+    xb, xc = np.column_stack([best.q, best.alpha]), np.column_stack([cont.q, cont.alpha])
+    assert neighbour_changes(xb, shape).max() > 1.0
+    assert cont.found.all() and neighbour_changes(xc, shape).max() < 0.02
+    assert np.all(cont.cost <= best.cost * (1 + 1e-9))
+    lo, hi = np.array([*arm.q_min, ALPHA_RANGE[0]]), np.array([*arm.q_max, ALPHA_RANGE[1]])
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        y = np.clip(xc + rng.normal(0, 1e-3, xc.shape), lo, hi)
+        assert np.all(_evaluate(arm, y[:, :3], y[:, 3], targets)[0] >= cont.cost * (1 - 1e-9))
+    with pytest.raises(ValueError, match="the 8 x 12 grid"):
+        continue_release(arm, targets[:-1], shape)
+
+
+def test_the_dataset_reports_its_smoothness(data):
+    s = data.manifest["smoothness"]
+    assert data.manifest["release"] == "continued"
+    assert s["pairs"] > len(data) and 0 < s["median_change_rad"] < s["largest_jump_rad"]
+    grid = target_grid(per_metre=6)  # recomputed plainly: the release of each throw by its place in the grid
+    where = {tuple(t): np.flatnonzero((grid == t).all(1))[0] for t in data.targets}
+    x = {where[tuple(t)]: np.r_[q, a] for t, q, a in zip(data.targets, data.q_release, data.alpha)}
+    cols = 18  # 3 m x 6 per metre
+    right, above = [(i, i + 1) for i in x if (i + 1) % cols], [(i, i + cols) for i in x]
+    changes = [np.abs(x[i] - x[j]).max() for i, j in right + above if j in x]
+    assert s["pairs"] == len(changes) and s["largest_jump_rad"] == pytest.approx(max(changes))
+    assert s["median_change_rad"] == pytest.approx(np.median(changes))
+    with pytest.raises(ValueError, match="release must be one of continued, best"):
+        generate_dataset(per_metre=2, release="nearest")
+
+
 def test_no_executable_throw_is_an_error():
     weak = Arm(links=(0.1, 0.1, 0.05))
     with pytest.raises(ValueError, match="no target"):
@@ -85,6 +123,7 @@ def test_cli(tmp_path):
                                    "--preview", str(tmp_path / "t.png")])
     assert res.exit_code == 0, res.output
     assert "executable throws" in res.output and (tmp_path / "t.png").stat().st_size > 0
+    assert "largest change between neighbouring throws" in res.output
     assert len(load_dataset(tmp_path / "t.npz")) > 0
 
 

@@ -39,8 +39,10 @@ def test_reproduction_error_is_zero_for_the_original():
 
 
 def test_latent_experiment_table_3_1(throws, tmp_path):
+    # 2,000 epochs: on this small grid (760 training throws) of smoothly varying releases PCA's error
+    # is 0.023 rad, and the autoencoder passes it only after about 1,000 epochs (0.032 rad at 800)
     res = CliRunner().invoke(app, ["throw-rl", "latent", "--data", str(throws), "--out", str(tmp_path / "lat"),
-                                   "--epochs", "800"])
+                                   "--epochs", "2000"])
     assert res.exit_code == 0, res.output
     table = json.loads((tmp_path / "lat" / "latent.json").read_text())["table_3_1"]
     assert table["ae-tanh"]["mean_rad"] < table["pca"]["mean_rad"]  # the dissertation's ordering (Table 3.1)

@@ -10,7 +10,7 @@ import typer
 from dmptools.cli.paths import out_path
 from dmptools.digits.amnist import COPIES
 from dmptools.digits.generate import DigitSettings
-from dmptools.throwing.throws import GRID
+from dmptools.throwing.throws import GRID, THROW_DT
 
 app = typer.Typer(help="Generate datasets: synthetic digits (s-MNIST and variants), the a-MNIST import, "
                   "and robot ball throws.",
@@ -149,6 +149,12 @@ def throwing(
     per_metre: int = typer.Option(GRID["per_metre"], "--per-metre", min=1,
                                   help="Targets per metre in distance and height (3.4.1)."),
     seed: int = typer.Option(0, "--seed", min=0, help="Seed of the train / validation / test split."),
+    dt: float = typer.Option(THROW_DT, "--dt", min=0.001, max=0.02,
+                             help="Sampling of the throws and Euler step of their DMPs, s (the fit error "
+                                  "falls linearly with it)."),
+    release: str = typer.Option("continued", "--release",
+                                help="continued: one branch of release solutions over the grid (smooth in the "
+                                     "target); best: each target's best minimum (jumps between branches)."),
     preview: Path = typer.Option(None, "--preview", parser=out_path, help="Also write a PNG like Fig. 3.4 / 3.5."),
 ) -> None:
     """Kinematic ball throws at a grid of targets (3.4.1), each encoded as a 67-parameter DMP."""
@@ -160,7 +166,7 @@ def throwing(
     with stage_progress() as progress:
         progress("throwing", 0, 1)  # releases, timing and fits of the whole grid in one go
         try:
-            data = generate_dataset(per_metre=per_metre, seed=seed)
+            data = generate_dataset(per_metre=per_metre, seed=seed, dt=dt, release=release)
         except ValueError as e:  # a grid too large for this machine's memory among them
             raise typer.BadParameter(str(e)) from e
         progress("throwing", 1, 1)
@@ -168,6 +174,10 @@ def throwing(
     typer.echo(f"wrote {path}: {len(data)} executable throws of {data.manifest['targets_asked']} targets "
                f"(rejected: {data.manifest['rejected']}); DMP fit error max {data.dmp_error.max():.2e} rad, "
                f"median {float(np.median(data.dmp_error)):.2e} rad")
+    sm = data.manifest["smoothness"]
+    typer.echo(f"release over the grid: largest change between neighbouring throws {sm['largest_jump_rad']:.3f} rad "
+               f"(median {sm['median_change_rad']:.4f}); {sm['pairs_over_0.2_rad']} of {sm['pairs']} neighbouring "
+               "pairs change by more than 0.2 rad")
     if preview:
         _preview(write_dataset_figure, data, preview)
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 
 from dmptools.limits import check_count
 from dmptools.throwing import GP_MODELS
-from dmptools.throwing.throws import GRID
+from dmptools.throwing.throws import GRID, THROW_DT
 
 SIZES = (60, 80, 120, 200, 360, 680)  # the input sizes of Tables 2.4 / 2.5
 
@@ -99,6 +99,8 @@ class ThrowingData:
 
     per_metre: int = GRID["per_metre"]  # 3.4.1's grid
     seed: int = 0
+    dt: float = THROW_DT  # in the step's key: a dataset of another sampling is made anew
+    release: str = "continued"  # one branch of release solutions over the grid (issue 23)
 
 
 @dataclass(frozen=True)

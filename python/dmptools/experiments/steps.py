@@ -89,7 +89,7 @@ def throwing_data(cfg: dict, out: Path) -> dict:
     """``gen-data throwing`` on the 3.4.1 grid at ``per_metre`` targets per metre."""
     from dmptools.throwing.dataset import generate_dataset
 
-    data = generate_dataset(per_metre=cfg["per_metre"], seed=cfg["seed"])
+    data = generate_dataset(per_metre=cfg["per_metre"], seed=cfg["seed"], dt=cfg["dt"], release=cfg["release"])
     data.save(out / "data.npz")
     return {"throws": len(data), "targets": data.manifest["targets_asked"],
             "max_fit_error_rad": float(data.dmp_error.max())}

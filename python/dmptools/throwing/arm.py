@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 DEG = math.pi / 180
-QD_SCALE = 2.32  # joint velocity limits over the PA-10's (docs/throwing.md: calibrated to 9,824 throws)
+QD_SCALE = 2.265  # joint velocity limits over the PA-10's (docs/throwing.md: calibrated to 9,824 throws)
 
 
 @dataclass(frozen=True)

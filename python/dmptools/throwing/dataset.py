@@ -36,15 +36,17 @@ from dmptools.fileio import read_npz, write_npz_atomic
 from dmptools.splits import assign_splits
 from dmptools.primitives import DMP
 from dmptools.throwing.arm import Arm
-from dmptools.throwing.throws import GRID, generate_throws, target_grid
+from dmptools.throwing.optimal_release import neighbour_changes
+from dmptools.throwing.throws import GRID, THROW_DT, generate_throws, grid_shape, target_grid
 
 FORMAT = "dmptools-throwing"
 VERSION = 1
 
 
-def throw_spec(dt: float = 0.01) -> DMP:
+def throw_spec(dt: float = THROW_DT) -> DMP:
     """The throwing DMP: 3 joints, 20 basis functions each, 67 parameters, fitted by least squares
-    on the Euler rollout (fit_method="trajectory")."""
+    on the Euler rollout (fit_method="trajectory") at ``THROW_DT``: 0.004 s keeps every DMP of the
+    dataset within 1e-3 rad of its throw (at 0.01 s the worst is 1.9e-3)."""
     return DMP(n_dims=3, n_basis=20, dt=dt, fit_method="trajectory")
 
 
@@ -137,12 +139,33 @@ def load_dataset(path: str | os.PathLike) -> ThrowingDataset:
     return data
 
 
-def generate_dataset(arm: Arm | None = None, per_metre: int = GRID["per_metre"], dt: float = 0.01,
-                     seed: int = 0) -> ThrowingDataset:
-    """The throws of the 3.4.1 grid that the arm can execute, fitted as DMPs, split 70/15/15."""
+def smoothness(throws, shape: tuple[int, int]) -> dict:
+    """How smoothly the release (posture and arrival angle, rad) varies over the grid of targets:
+    the largest and the median change between two neighbouring executable throws, and how many
+    neighbouring pairs change by more than 0.2 rad (a jump between branches of solutions: 45 times the median)."""
+    x = np.zeros((shape[0] * shape[1], 4))
+    keep = np.zeros(len(x), bool)
+    x[throws.kept], keep[throws.kept] = np.column_stack([throws.q_r, throws.alpha]), True
+    c = neighbour_changes(x, shape, keep)
+    return {"largest_jump_rad": float(c.max(initial=0.0)), "median_change_rad": float(np.median(c)) if len(c) else 0.0,
+            "pairs_over_0.2_rad": int((c > 0.2).sum()), "pairs": len(c)}
+
+
+RELEASES = ("continued", "best")
+
+
+def generate_dataset(arm: Arm | None = None, per_metre: int = GRID["per_metre"], dt: float = THROW_DT,
+                     seed: int = 0, release: str = "continued") -> ThrowingDataset:
+    """The throws of the 3.4.1 grid that the arm can execute, fitted as DMPs, split 70/15/15.
+    ``release``: "continued" follows one branch of release solutions over the grid
+    (``optimal_release.continue_release``), "best" takes each target's best minimum (which jumps
+    between branches from one target to the next)."""
+    if release not in RELEASES:
+        raise ValueError(f"release must be one of {', '.join(RELEASES)}, got {release!r}")
     arm = arm or Arm()
     targets = target_grid(per_metre=per_metre)
-    throws = generate_throws(arm, targets, dt)
+    shape = grid_shape(per_metre=per_metre)
+    throws = generate_throws(arm, targets, dt, shape=shape if release == "continued" else None)
     if len(throws.targets) == 0:
         raise ValueError(f"no target of the grid can be thrown at with this arm ({throws.reasons})")
     spec = throw_spec(dt)
@@ -156,7 +179,7 @@ def generate_dataset(arm: Arm | None = None, per_metre: int = GRID["per_metre"],
     manifest = {"format": FORMAT, "version": VERSION, "dmptools": dmptools.__version__, "dt": dt,
                 "arm": dataclasses.asdict(arm), "grid": {**GRID, "per_metre": per_metre}, "seed": seed,
                 "dmp_spec": spec.to_dict(), "targets_asked": len(targets), "rejected": throws.reasons,
-                "timing": "t_end = 2 t_r (3.26)"}
+                "timing": "t_end = 2 t_r (3.26)", "release": release, "smoothness": smoothness(throws, shape)}
     manifest = json.loads(json.dumps(manifest))  # plain JSON types, as a loaded file has them
     data = ThrowingDataset(
         targets=throws.targets, split=split, dmp_params=params, dmp_error=error, q_release=throws.q_r,

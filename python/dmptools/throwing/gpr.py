@@ -148,7 +148,7 @@ def gpr_experiment(spaces: dict, arm: Arm | None = None, seed: int = 0, progress
     arm = arm or Arm()
     spec = throw_spec()
     train_targets, test_targets = grids(n_train, n_test)
-    throws = generate_throws(arm, train_targets)
+    throws = generate_throws(arm, train_targets, shape=(n_train, n_train))  # one branch of releases
     if len(throws.targets) < 10:
         raise ValueError(f"only {len(throws.targets)} of the training targets can be thrown at")
     params = spec.fit(throws.trajectories)

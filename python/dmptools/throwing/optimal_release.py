@@ -9,6 +9,14 @@ targets. dmptools evaluates a grid of starts for every target at once, refines t
 batched, projected Levenberg-Marquardt iteration on the residuals W qd (one damping factor per
 start), and keeps the best. Everything is vectorised over targets and uses the arm's own
 kinematics (``Arm.fk``, ``Arm.jacobian``) and the release of ``ballistics.release``.
+
+The best minimum is not continuous in the target: where two branches of solutions cross (the
+shoulder at its limit or not, the wrist flipped), neighbouring targets take different branches and
+the release posture jumps by up to 2.5 rad between targets 2 cm apart, so the dataset's DMPs are not
+a smooth function of the target, which GPR (3.12) and the latent spaces assume. For a grid of
+targets, :func:`continue_release` therefore follows one branch: from the grid's centre it refines
+each target from the solution of an already solved neighbour (continuation), and
+:func:`neighbour_changes` measures what remains.
 """
 
 from __future__ import annotations
@@ -21,6 +29,7 @@ import numpy as np
 from dmptools.throwing.arm import Arm
 from dmptools.throwing.ballistics import release
 
+STEP_M = 0.025  # m: the largest target step of the continuation (the 48 per metre grid takes one step)
 ALPHA_RANGE = (-89.5 * math.pi / 180, -35 * math.pi / 180)  # (3.24); -90 itself makes tan infinite
 
 
@@ -129,3 +138,66 @@ def _refine(arm: Arm, x: np.ndarray, targets: np.ndarray, lo, hi, iters: int) ->
         cost = np.where(better, c_trial, cost)
         lam = np.clip(np.where(better, lam * 0.3, lam * 4.0), 1e-9, 1e9)
     return x
+
+
+def continue_release(arm: Arm, targets, shape: tuple[int, int], iters: int = 30) -> Release:
+    """(3.24) on a grid of targets (``shape`` = rows, columns, row-major as ``target_grid``
+    gives them), following one branch of solutions: the best minimum at the target nearest the
+    grid's centre (where it has one), then, wave by wave, every target refined from the solution
+    of an already solved 4-neighbour. Targets the waves do not reach (cut off by targets without
+    a throw) get their best minimum (:func:`solve_release`)."""
+    targets = np.asarray(targets, dtype=np.float64)
+    rows, cols = shape
+    if targets.shape != (rows * cols, 2):
+        raise ValueError(f"targets must be the {rows} x {cols} grid as (n, 2), got shape {targets.shape}")
+    lo, hi = np.array([*arm.q_min, ALPHA_RANGE[0]]), np.array([*arm.q_max, ALPHA_RANGE[1]])
+    grid = np.arange(rows * cols).reshape(rows, cols)
+    r, c = np.divmod(np.arange(rows * cols), cols)
+    x = np.zeros((rows * cols, 4))
+    solved = np.zeros(rows * cols, bool)
+    for centre in np.argsort((r - (rows - 1) / 2) ** 2 + (c - (cols - 1) / 2) ** 2, kind="stable")[:9]:
+        first = solve_release(arm, targets[centre : centre + 1])
+        if first.found[0]:
+            x[centre], solved[centre] = (*first.q[0], first.alpha[0]), True
+            break
+    tried = solved.copy()
+    while solved.any():
+        # the unsolved targets beside a solved one, each with the first solved neighbour
+        # (left, right, below, above) as its start
+        src = np.full(rows * cols, -1)
+        for dr, dc in ((0, -1), (0, 1), (-1, 0), (1, 0)):
+            rr, cc = r + dr, c + dc
+            inside = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
+            nb = np.where(inside, grid[np.clip(rr, 0, rows - 1), np.clip(cc, 0, cols - 1)], 0)
+            take = inside & (src < 0) & ~tried & solved[nb]
+            src[take] = nb[take]
+        wave = np.flatnonzero(src >= 0)
+        if len(wave) == 0:
+            break
+        tried[wave] = True
+        # homotopy from the neighbour's target to this one in steps of at most STEP_M, so that a
+        # coarse grid follows the branch as a fine one does
+        steps = max(1, int(np.ceil(np.abs(targets[wave] - targets[src[wave]]).max() / STEP_M - 1e-9)))
+        y = x[src[wave]]
+        for k in range(1, steps + 1):
+            between = targets[src[wave]] + (targets[wave] - targets[src[wave]]) * (k / steps)
+            y = _refine(arm, y, between, lo, hi, iters)
+        ok = np.isfinite(_evaluate(arm, y[:, :3], y[:, 3], targets[wave])[0])
+        x[wave[ok]] = y[ok]
+        solved[wave[ok]] = True
+    rest = np.flatnonzero(~solved)
+    if len(rest):
+        best = solve_release(arm, targets[rest])
+        x[rest] = np.column_stack([best.q, best.alpha])
+    cost, qd, alpha_r, v0 = _evaluate(arm, x[:, :3], x[:, 3], targets)
+    return Release(x[:, :3], qd, x[:, 3], alpha_r, v0, cost, np.isfinite(cost))
+
+
+def neighbour_changes(values: np.ndarray, shape: tuple[int, int], keep: np.ndarray | None = None) -> np.ndarray:
+    """The largest change of ``values`` (n, k) between each two 4-neighbours of the grid
+    ``shape`` that are both kept (``keep`` (n,), default all): the smoothness of a solution over
+    the targets."""
+    v = np.asarray(values, np.float64).reshape(*shape, -1)
+    k = np.ones(shape, bool) if keep is None else np.asarray(keep, bool).reshape(shape)
+    return np.concatenate([np.abs(np.diff(v, axis=a)).max(-1)[np.take(k, range(1, shape[a]), a)
+                                                              & np.take(k, range(shape[a] - 1), a)] for a in (0, 1)])
