@@ -12,7 +12,7 @@ kinematics (``Arm.fk``, ``Arm.jacobian``) and the release of ``ballistics.releas
 
 The best minimum is not continuous in the target: where two branches of solutions cross (the
 shoulder at its limit or not, the wrist flipped), neighbouring targets take different branches and
-the release posture jumps by up to 2.5 rad between targets 2 cm apart, so the dataset's DMPs are not
+the release posture jumps by more than 2 rad between targets 2 cm apart, so the dataset's DMPs are not
 a smooth function of the target, which GPR (3.12) and the latent spaces assume. For a grid of
 targets, :func:`continue_release` therefore follows one branch: from the grid's centre it refines
 each target from the solution of an already solved neighbour (continuation), and
