@@ -14,6 +14,8 @@ import argparse
 import math
 from concurrent.futures import ProcessPoolExecutor
 
+from dmptools.throwing.dataset import RELEASES
+
 
 def _one(args: tuple[float, str]) -> tuple[float, int, dict, dict]:
     factor, release = args
@@ -33,7 +35,7 @@ def _one(args: tuple[float, str]) -> tuple[float, int, dict, dict]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("factors", type=float, nargs="+")
-    ap.add_argument("--release", choices=("continued", "best"), default="continued")
+    ap.add_argument("--release", choices=RELEASES, default=RELEASES[0])
     ap.add_argument("--jobs", type=int, default=2)
     a = ap.parse_args()
     with ProcessPoolExecutor(a.jobs) as pool:

@@ -46,7 +46,7 @@ VERSION = 1
 def throw_spec(dt: float = THROW_DT) -> DMP:
     """The throwing DMP: 3 joints, 20 basis functions each, 67 parameters, fitted by least squares
     on the Euler rollout (fit_method="trajectory") at ``THROW_DT``: 0.004 s keeps every DMP of the
-    dataset within 1e-3 rad of its throw (at 0.01 s the worst is 1.9e-3)."""
+    dataset within 1e-3 rad of its throw (at 0.01 s the worst is 2.0e-3)."""
     return DMP(n_dims=3, n_basis=20, dt=dt, fit_method="trajectory")
 
 

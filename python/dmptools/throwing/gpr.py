@@ -56,8 +56,6 @@ def _closest_point(path: np.ndarray, target: np.ndarray) -> np.ndarray:
     return path[i]
 
 
-
-
 class AdditiveRBF(StationaryKernelMixin, Kernel):
     """The kernel (3.13) without sigma_f: sum_i exp(-(q_i - q'_i)^2 / (2 l_i^2)), an RBF per query
     dimension, summed (scikit-learn's anisotropic RBF is their product)."""
