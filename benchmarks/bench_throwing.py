@@ -92,17 +92,20 @@ def main() -> None:
     rate = len(pick) / (time.perf_counter() - t0)
     from dmptools.throwing.trajectory import throw_polynomial
 
-    for holder in ("decelerate", "contact"):  # the planned throws themselves, both holders
+    from dmptools.throwing.sim import HOLDERS
+
+    for holder in HOLDERS:  # the planned throws themselves, every holder
         hsim = ThrowSimulator(arm, holder=holder)
         res = []
         for j in pick[:100]:
             t = np.arange(len(data.trajectories[j])) * data.spec.dt
             q, qd, _ = throw_polynomial(data.q_release[j], data.qd_release[j], data.t_release[j], data.t_end[j], t)
             r = hsim.throw(t, q, qd, target=data.targets[j])
-            res.append((r.miss, r.t_release / data.t_release[j]))
-        m, late = np.array(res).T
-        print(f"planned throws, holder={holder!r} ({len(m)}): miss median {np.median(m):.3f} m, max {m.max():.3f} m; "
-              f"release time / planned t_r median {np.median(late):.2f}")
+            res.append((r.miss, r.t_release / data.t_release[j], r.lost))
+        m, late, lost = np.array(res).T
+        print(f"planned throws, holder={holder!r} ({len(m)}): miss median {np.median(m):.3f} m, 90th percentile "
+              f"{np.percentile(m, 90):.3f} m, max {m.max():.3f} m; release time / planned t_r median "
+              f"{np.median(late):.2f}; balls lost {int(lost.sum())}")
     print(f"\nMuJoCo, one thread: {rate:.1f} simulated DMP throws per second (target >= 20; {len(pick)} throws, "
           f"1 ms steps, flight until the ball falls away from the target); miss median {np.median(misses):.3f} m, "
           f"90th percentile {np.percentile(misses, 90):.3f} m")

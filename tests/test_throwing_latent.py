@@ -172,7 +172,7 @@ def test_rl_in_a_latent_space_improves_its_reward(throws, tmp_path):
                  seed=3, max_rollouts=40, m_best=3)
     first = sim.throw_dmp(ae.decode(z0[None])[0], data.spec, target=[3.2, 1.0]).miss
     assert reward(run.misses.min()) > reward(first) and run.misses.min() < 0.5 * first
-    assert len(run.misses) <= 40 and np.all(np.isfinite(run.misses))
+    assert len(run.misses) <= 40 and np.all(np.isfinite(run.misses)) and run.lost.shape == run.misses.shape
 
 
 def test_rl_command(throws, tmp_path):
@@ -185,8 +185,32 @@ def test_rl_command(throws, tmp_path):
     summary = json.loads((tmp_path / "rl" / "rl.json").read_text())["summary"]
     assert set(summary) == {"dmp", "pca", "ae-tanh"} and all(v["sessions"] == 3 for v in summary.values())
     rows = (tmp_path / "rl" / "rl.csv").read_text().splitlines()
-    assert rows[0] == "space,target_distance,target_height,run,rollout,miss_m" and len(rows) > 9
+    assert rows[0] == "space,target_distance,target_height,run,rollout,miss_m,lost" and len(rows) > 9
+    lost = {}
+    for r in rows[1:]:
+        lost.setdefault(r.split(",")[0], []).append(int(r.split(",")[-1]))
+    for space, v in summary.items():  # the summary's share of lost balls is the CSV's
+        assert v["lost_share"] == pytest.approx(np.mean(lost[space]))
+        assert v["hit_share_ci95"][0] <= v["hit_share"] <= v["hit_share_ci95"][1]
+    meta = json.loads((tmp_path / "rl" / "rl.json").read_text())
+    assert meta["holder"] == "contact" and set(meta["sigma"]) == set(summary)
     assert (tmp_path / "rl" / "rl.png").stat().st_size > 0
+    bad = runner.invoke(app, ["throw-rl", "rl", "--data", str(throws), "--latent", str(tmp_path / "lat"), "--out",
+                              str(tmp_path / "rl2"), "--sigma-ae", "0", "--runs", "1"])
+    assert bad.exit_code == 1 and "RL.sigma_ae must be a number in (0, 10]" in bad.output
+    assert not (tmp_path / "rl2").exists()
+
+
+def test_rl_summary_counts_hits_lost_balls_and_the_interval():
+    from scipy.stats import binomtest
+
+    from dmptools.experiments.throwing import rl_summary
+
+    s = rl_summary([(3, [True, False, False]), (None, [False] * 5), (None, [True] * 5)], max_rollouts=5)
+    assert s["first_hits"] == [3, 5, 5] and s["rollouts_to_first_hit_mean"] == pytest.approx(13 / 3)
+    assert s["hits"] == 1 and s["sessions"] == 3 and s["lost_share"] == pytest.approx(6 / 13)
+    ci = binomtest(1, 3).proportion_ci(method="exact")
+    assert s["hit_share_ci95"] == pytest.approx([ci.low, ci.high]) and 0 < ci.low < 1 / 3 < ci.high < 1
 
 
 def test_augmentation_lowers_the_throwing_error(throws, tmp_path):

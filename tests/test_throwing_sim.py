@@ -64,17 +64,58 @@ def test_planned_throws_land_near_their_targets():
     assert np.median(misses) < 0.05 and np.max(misses) < 0.15
 
 
-def test_contact_holder_releases_on_its_own():
+def _planned(arm, target=(3.0, 0.5)):
     from dmptools.throwing.throws import generate_throws
 
-    arm = Arm()
-    th = generate_throws(arm, np.array([[3.0, 0.5]]))
+    th = generate_throws(arm, np.array([target]))
     t = np.arange(len(th.trajectories[0])) * 0.01
     q, qd, _ = throw_polynomial(th.q_r[0], th.qd_r[0], th.t_r[0], th.t_end[0], t)
-    res = ThrowSimulator(arm, holder="contact").throw(t, q, qd, target=[3.0, 0.5])
-    assert res.released and res.t_release > th.t_r[0]  # later than planned (docs/throwing.md)
-    with pytest.raises(ValueError, match="holder"):
+    return th, t, q, qd
+
+
+def test_plate_holder_releases_on_its_own_and_late():
+    arm = Arm()
+    th, t, q, qd = _planned(arm)
+    res = ThrowSimulator(arm, holder="plate").throw(t, q, qd, target=[3.0, 0.5])
+    assert res.released and not res.lost and res.t_release > 1.3 * th.t_r[0]  # later than planned (docs)
+    with pytest.raises(ValueError, match="holder must be one of 'decelerate', 'contact', 'plate'"):
         ThrowSimulator(arm, holder="magnet")
+
+
+def test_contact_holder_throws_as_planned():
+    """The ball only rests in the holder, against its back rim, where the kinematics plan it: a
+    planned throw releases at the plan's let-go and lands as near its target as the gripping holder's."""
+    from dmptools.throwing.throws import generate_throws, target_grid
+
+    arm = Arm()
+    th = generate_throws(arm, target_grid(per_metre=3))
+    contact, grip = ThrowSimulator(arm, holder="contact"), ThrowSimulator(arm)
+    misses, late = [], []
+    for j in range(0, len(th.targets), 3):
+        t = np.arange(len(th.trajectories[j])) * 0.01
+        q, qd, _ = throw_polynomial(th.q_r[j], th.qd_r[j], th.t_r[j], th.t_end[j], t)
+        res = contact.throw(t, q, qd, target=th.targets[j])
+        assert res.released and not res.lost
+        misses.append((res.miss, grip.throw(t, q, qd, target=th.targets[j]).miss))
+        late.append(res.t_release / th.t_r[j])
+    m = np.array(misses)
+    assert np.median(m[:, 0]) < 0.03 and np.max(m[:, 0]) < 0.1
+    assert np.median(m[:, 0]) <= 1.5 * np.median(m[:, 1])
+    assert 0.98 < np.median(late) < 1.1
+
+
+def test_contact_holder_loses_a_ball_that_rolls_out():
+    """A wrist that tips the open front of the holder down ever faster (the hand never slows down
+    before the end) spills the ball: lost, before the let-go; a gripping holder keeps it."""
+    arm = Arm()
+    t = np.linspace(0.0, 1.0, 101)
+    q = np.zeros((101, 3))
+    q[:, 2] = arm.holder_up - 1.2 * t**2  # the holder's opening turns forward and down
+    qd = np.zeros_like(q)
+    qd[:, 2] = -2.4 * t
+    res = ThrowSimulator(arm, holder="contact").throw(t, q, qd, target=[3.0, 0.5])
+    assert res.lost and res.released and res.t_release < 0.95
+    assert not ThrowSimulator(arm).throw(t, q, qd, target=[3.0, 0.5]).lost
 
 
 def test_closest_distance_to_the_target():

@@ -191,9 +191,42 @@ def test_the_chapter_3_settings_refuse_counts_no_experiment_needs():
 
     for make, match in ((lambda: RL(runs=10**9), "RL.runs must be a whole number from 1 to 10,000"),
                         (lambda: RL(max_rollouts=0), "RL.max_rollouts"),
+                        (lambda: RL(holder="magnet"), "RL.holder must be one of decelerate, contact, plate"),
+                        (lambda: RL(sigma_dmp=float("nan")), "RL.sigma_dmp must be a number in"),
+                        (lambda: RL(sigma_pca=-0.1), "RL.sigma_pca"),
                         (lambda: Augment(additions=10**6), "Augment.additions"),
                         (lambda: Latent(epochs=True), "Latent.epochs"),
                         (lambda: GPR(n_train=5, n_test=5), "below n_train")):
         with pytest.raises(ValueError, match=match):
             make()
     assert Augment(additions=3).additions == 3
+
+
+def test_fig_3_10_over_ten_seeds_is_paired_by_seed_and_pools_the_hit_rate():
+    """The reduced scale: ten latent-space seeds for Table 3.2 and Fig. 3.10 (RL with the holder that
+    can lose the ball), three for Fig. 3.14; Fig. 3.10's orderings tested on the seeds' means,
+    paired by seed, and its hit rate pooled over every seed's sessions with its interval."""
+    from scipy.stats import binomtest
+
+    from dmptools.experiments import EXPERIMENTS, chapter3
+
+    sc = SCALES["reduced"]
+    assert len(sc.throwing_seeds) >= 10 and sc.fig_3_14_seeds == (0, 1, 2)
+    rl = [s for s in EXPERIMENTS["fig-3.10"].steps(sc, {}) if s.kind == "throwing-rl"]
+    assert len(rl) == 10 and all(s.config["holder"] == "contact" and s.config["runs"] == 15 for s in rl)
+    assert len([s for s in EXPERIMENTS["fig-3.14"].steps(sc, {}) if s.kind == "throwing-augment"]) == 3
+    rng = np.random.default_rng(0)
+    res = {}
+    for seed in sc.throwing_seeds:
+        summary = {}
+        for space, mean, hits in (("dmp", 60.0, 20), ("pca", 50.0, 30), ("ae-tanh", 40.0, 40)):
+            summary[space] = {"rollouts_to_first_hit_mean": mean + rng.normal(0, 2), "std": 30.0,
+                              "hit_share": hits / 45, "sessions": 45, "lost_share": 0.1, "first_hits": []}
+        res[f"throwing-rl{chapter2.seed_suffix(seed)}"] = {"summary": summary}
+    checks = chapter3.fig_3_10_checks(chapter3.fig_3_10_cells(res, sc, {}))
+    assert all(c.held and c.unit == "seeds" and c.n == 10 and "paired t(9)" in c.statistic for c in checks)
+    section = chapter3.fig_3_10_report(res, sc, {})
+    ci = binomtest(400, 450).proportion_ci(method="exact")
+    ae = next(line for line in section.markdown.splitlines() if line.startswith("| AE |"))
+    assert f"| 89 % ({100 * ci.low:.0f}-{100 * ci.high:.0f} %) | 10.0 % |" in ae
+    assert "Holder 'contact'" in section.markdown

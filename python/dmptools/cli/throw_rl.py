@@ -78,6 +78,15 @@ def rl(
     runs: int = typer.Option(RL.runs, "--runs", min=1, help="Sessions per target and space."),
     max_rollouts: int = typer.Option(RL.max_rollouts, "--max-rollouts", min=1, help="Rollouts per session at most."),
     seed: int = typer.Option(RL.seed, "--seed", min=0, help="Offset of every session's seed (a replicate)."),
+    holder: str = typer.Option(RL.holder, "--holder", help="The simulated holder: contact (the ball rests in it "
+                               "and can be lost before the throw), decelerate (held until the hand slows down) or "
+                               "plate (contact forces alone, releases late)."),
+    sigma_dmp: float = typer.Option(RL.sigma_dmp, "--sigma-dmp", help="Exploration noise in the DMP space, times "
+                                    "the dataset's spread of each parameter."),
+    sigma_pca: float = typer.Option(RL.sigma_pca, "--sigma-pca", help="Exploration noise in the PCA space, times "
+                                    "the spread of each component."),
+    sigma_ae: float = typer.Option(RL.sigma_ae, "--sigma-ae", help="Exploration noise in the AE space, times the "
+                                   "spread of each latent value."),
     jobs: int = typer.Option(2, "--jobs", min=1, help="Worker processes (one thread each)."),
 ) -> None:
     """Reward-weighted policy learning in the DMP, PCA and AE spaces; Figs. 3.9 and 3.10."""
@@ -85,8 +94,9 @@ def rl(
     from dmptools.experiments.throwing import rl_experiment, rl_table
 
     with _errors_as_messages(), count_progress("RL sessions") as progress:
-        summary = rl_experiment(data, latent, out, RL(runs=runs, max_rollouts=max_rollouts, seed=seed), jobs=jobs,
-                                progress=progress)
+        config = RL(runs=runs, max_rollouts=max_rollouts, seed=seed, holder=holder, sigma_dmp=sigma_dmp,
+                    sigma_pca=sigma_pca, sigma_ae=sigma_ae)
+        summary = rl_experiment(data, latent, out, config, jobs=jobs, progress=progress)
     _show(rl_table(summary), out)
 
 

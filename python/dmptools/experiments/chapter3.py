@@ -211,13 +211,28 @@ def fig_3_10_checks(cells: dict[str, Sample]) -> list[Verdict]:
             v.less(cells["ae-tanh"], cells["pca"], "RL in the AE space hits sooner than in the PCA space", rank)]
 
 
+def _pooled_hits(summaries: list[dict]) -> dict:
+    """The share of sessions that hit over several seeds' summaries of one space, its interval,
+    and the share of rollouts that lost the ball (the mean over seeds)."""
+    from scipy.stats import binomtest
+
+    hits = sum(round(x["hit_share"] * x["sessions"]) for x in summaries)
+    n = sum(x["sessions"] for x in summaries)
+    ci = binomtest(hits, n).proportion_ci(0.95, method="exact")
+    return {"hit_share": hits / n, "hit_share_ci95": [float(ci.low), float(ci.high)],
+            "lost_share": statistics.fmean(x.get("lost_share", 0.0) for x in summaries)}
+
+
 def fig_3_10_report(res: dict, sc: Scale, ctx: dict) -> Section:
     runs = _rls(res, sc)
     shown = _shown(runs, "rollouts_to_first_hit_mean", "std")
     if len(runs) > 1:
-        shown = {k: {**x, "hit_share": statistics.fmean(r[k]["hit_share"] for r in runs)} for k, x in shown.items()}
+        shown = {k: {**x, **_pooled_hits([r[k] for r in runs])} for k, x in shown.items()}
     lines = [f"3 targets x {sc.rl.runs} sessions per space, at most {sc.rl.max_rollouts} rollouts each; a session "
-             "without a hit counts as the maximum (censored), the same for every space. " + _seeds_text(sc), "",
+             "without a hit counts as the maximum (censored), the same for every space. Holder "
+             f"{sc.rl.holder!r}; exploration noise {', '.join(f'{RL_NAMES[k]} {v:g}' for k, v in sc.rl.sigmas.items())}"
+             " times the space's spread. " + _seeds_text(sc) + (" Sessions that hit: over all seeds' sessions, with "
+             "the 95 % Clopper-Pearson interval." if len(runs) > 1 else ""), "",
              *rl_table(shown), "", "![RL](steps/throwing-rl/rl.png)"]
     return section(lines, fig_3_10_checks(fig_3_10_cells(res, sc, ctx)), "AE < PCA < DMP (fewest rollouts)")
 
@@ -225,7 +240,13 @@ def fig_3_10_report(res: dict, sc: Scale, ctx: dict) -> Section:
 # ---------------------------------------------------------------- Fig. 3.14
 
 
+def _fig_3_14_scale(sc: Scale) -> Scale:
+    """The scale with Fig. 3.14's seeds as its latent-space seeds (its augmentation is the costly part)."""
+    return replace(sc, throwing_seeds=sc.fig_3_14_seeds)
+
+
 def fig_3_14_steps(sc: Scale, ctx: dict) -> list[Step]:
+    sc = _fig_3_14_scale(sc)
     a = sc.augment
     return [*_throwing(sc), *(Step(f"throwing-augment{seed_suffix(s)}", "throwing-augment", {
         "data": "@throwing/data.npz", "latent": f"@throwing-latent{seed_suffix(s)}", **asdict(replace(a, seed=s))},
@@ -233,10 +254,12 @@ def fig_3_14_steps(sc: Scale, ctx: dict) -> list[Step]:
 
 
 def _augments(res: dict, sc: Scale) -> list[dict]:
+    sc = _fig_3_14_scale(sc)
     return [res[f"throwing-augment{seed_suffix(s)}"]["summary"] for s in sc.throwing_seeds]
 
 
 def fig_3_14_cells(res: dict, sc: Scale, ctx: dict) -> dict[str, Sample]:
+    sc = _fig_3_14_scale(sc)
     runs = _augments(res, sc)
     if len(runs) > 1:
         return {k: _seed_sample([r[k]["last_mean_m"] for r in runs], sc) for k in RL_NAMES}
@@ -250,6 +273,7 @@ def fig_3_14_checks(cells: dict[str, Sample]) -> list[Verdict]:
 
 
 def fig_3_14_report(res: dict, sc: Scale, ctx: dict) -> Section:
+    sc = _fig_3_14_scale(sc)
     runs = _augments(res, sc)
     if len(runs) > 1:
         shown = {k: {**runs[0][k], "first_mean_m": statistics.fmean(first_mean(r[k]) for r in runs),

@@ -7,10 +7,12 @@ scales all read these classes. The chapter 3 defaults are the dissertation's (3.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 from dmptools.limits import check_count
 from dmptools.throwing import GP_MODELS
+from dmptools.throwing.sim import HOLDERS
 from dmptools.throwing.throws import GRID, THROW_DT
 
 SIZES = (60, 80, 120, 200, 360, 680)  # the input sizes of Tables 2.4 / 2.5
@@ -141,9 +143,26 @@ class RL:
     runs: int = 15
     max_rollouts: int = 100
     seed: int = 0  # offsets every session's seed: a replicate of the whole figure
+    holder: str = "contact"  # the simulator's holder (throwing.sim.HOLDERS): "contact" can lose the ball
+    # exploration noise per space, times the space's spread: the best of 0.05-1.2 on two targets that
+    # are not the figure's, with the contact holder (scripts/rl_noise_tuning.py, docs/throwing.md)
+    sigma_dmp: float = 0.1
+    sigma_pca: float = 0.3
+    sigma_ae: float = 0.8
 
     def __post_init__(self):
         _counts(self, runs=10_000, max_rollouts=100_000)
+        if self.holder not in HOLDERS:
+            raise ValueError(f"RL.holder must be one of {', '.join(HOLDERS)}, got {self.holder!r}")
+        for name in ("sigma_dmp", "sigma_pca", "sigma_ae"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and 0 < value <= 10):
+                raise ValueError(f"RL.{name} must be a number in (0, 10] (times the space's spread), got {value!r}")
+
+    @property
+    def sigmas(self) -> dict[str, float]:
+        """The exploration noise per space, keyed as the experiments' spaces."""
+        return {"dmp": self.sigma_dmp, "pca": self.sigma_pca, "ae-tanh": self.sigma_ae}
 
 
 @dataclass(frozen=True)
@@ -180,6 +199,11 @@ class Scale:
     rl: RL = RL()
     augment: Augment = Augment()
     throwing_seeds: tuple[int, ...] = (0,)  # the latent spaces' training seeds (chapter 3's replicates)
+    augment_seeds: tuple[int, ...] | None = None  # Fig. 3.14's (None: throwing_seeds), ~50 min each
+
+    @property
+    def fig_3_14_seeds(self) -> tuple[int, ...]:
+        return self.throwing_seeds if self.augment_seeds is None else self.augment_seeds
 
     def with_seeds(self, k: int) -> Scale:
         """The scale with ``k`` training seeds (0 .. k-1) per cell wherever an experiment has seeds."""
@@ -188,10 +212,10 @@ class Scale:
         seeds = tuple(range(k))
         return replace(self, table_2_2=replace(self.table_2_2, seeds=seeds),
                        table_2_3=self.table_2_3 and replace(self.table_2_3, seeds=seeds),
-                       amnist_2x2=replace(self.amnist_2x2, seeds=seeds), throwing_seeds=seeds)
+                       amnist_2x2=replace(self.amnist_2x2, seeds=seeds), throwing_seeds=seeds, augment_seeds=None)
 
 
-_CH3 = dict(throwing_seeds=(0, 1, 2, 3, 4))
+_CH3 = dict(throwing_seeds=tuple(range(10)), augment_seeds=(0, 1, 2))  # issue 23: >= 10 latent-space seeds
 SCALES: dict[str, Scale] = {
     "test": Scale("test", per_digit=12, training=Training(epochs=2, pretrain=1, nets=("cimednet",)), legible=False,
                   table_2_1=Table21(noise_per_digit=3), table_2_3=Table23(per_digit=10),

@@ -136,7 +136,8 @@ def _verdict(s: Section) -> str:
 def _seeds_per_cell(sc: Scale) -> dict[str, list[int]]:
     """The training seeds each seeded experiment ran at this scale."""
     return {"table-2.2": list(sc.table_2_2.seeds), "table-2.3": list(sc.table_2_3.seeds) if sc.table_2_3 else [],
-            "table-2.2-amnist": list(sc.amnist_2x2.seeds), "chapter 3": list(sc.throwing_seeds)}
+            "table-2.2-amnist": list(sc.amnist_2x2.seeds), "chapter 3": list(sc.throwing_seeds),
+            "fig-3.14": list(sc.fig_3_14_seeds)}
 
 
 def _plain(check: dict) -> dict:

@@ -167,7 +167,6 @@ def _gpr_figure(res: dict, path: Path) -> None:
 
 
 RL_TARGETS = ((2.0, 0.5), (3.0, 1.0), (3.5, 1.5))  # like the red crosses of Fig. 3.4
-RL_SIGMA = {"dmp": 0.3, "pca": 0.5, "ae-tanh": 0.5}  # exploration, times the space's spread
 RL_NAMES = {"dmp": "DMP", "pca": "PCA", "ae-tanh": "AE"}
 _WORKER: dict = {}
 
@@ -182,13 +181,14 @@ def _rl_inputs(data_path: str, latent_dir: str, start: tuple[float, float]):
     return data, spaces, data.dmp_params[j0]
 
 
-def _rl_setup(data_path: str, latent_dir: str, start: tuple[float, float]) -> None:
-    """Per worker process: the dataset, the spaces, a simulator, and the common initial throw."""
+def _rl_setup(data_path: str, latent_dir: str, start: tuple[float, float], holder: str = "decelerate") -> None:
+    """Per worker process: the dataset, the spaces, a simulator with ``holder``, and the common
+    initial throw."""
     from dmptools.throwing.sim import ThrowSimulator
 
     torch.set_num_threads(1)
     data, spaces, p0 = _rl_inputs(data_path, latent_dir, start)
-    _WORKER.update(data=data, spaces=spaces, sim=ThrowSimulator(data.arm), p0=p0)
+    _WORKER.update(data=data, spaces=spaces, sim=ThrowSimulator(data.arm, holder=holder), p0=p0)
 
 
 def _worker_setup(*setup_args) -> None:
@@ -215,7 +215,7 @@ def _run_jobs(fn, work: list, setup_args: tuple, jobs: int, progress) -> list:
         _rl_setup(*setup_args)
         outputs, pool = map(fn, work), None
     else:
-        _rl_inputs(*setup_args)  # the dataset and the spaces validated here, before any worker starts
+        _rl_inputs(*setup_args[:3])  # the dataset and the spaces validated here, before any worker starts
         pool = ProcessPoolExecutor(jobs, initializer=_worker_setup, initargs=setup_args)
         outputs = pool.map(fn, work)
     results = []
@@ -233,11 +233,12 @@ def _run_jobs(fn, work: list, setup_args: tuple, jobs: int, progress) -> list:
     return results
 
 
-def _rl_job(job: tuple[str, int, int, int, int]) -> tuple[str, int, int, list[float], int | None]:
+def _rl_job(job: tuple[str, float, tuple[float, float], int, int]) -> tuple[list[float], int | None, list[bool]]:
+    """One RL session (space, sigma, target, seed, max_rollouts): its misses, first hit and lost balls."""
     from dmptools.throwing.rl import rl_run
 
     _setup_error()
-    space, ti, run, max_rollouts, seed = job
+    space, sigma, target, seed, max_rollouts = job
     w = _WORKER
     data, p0 = w["data"], w["p0"]
     if space == "dmp":
@@ -246,9 +247,21 @@ def _rl_job(job: tuple[str, int, int, int, int]) -> tuple[str, int, int, list[fl
         s = w["spaces"][space]
         theta0, spread, decode = s.encode(p0[None])[0], s.encode(data.dmp_params).std(0), s.decode
         bounds = (-1.0, 1.0) if space.startswith("ae") else None
-    r = rl_run(w["sim"], data.spec, theta0, RL_SIGMA[space] * spread, RL_TARGETS[ti], decode=decode, bounds=bounds,
-               seed=100_000 * seed + 1000 * ti + run, max_rollouts=max_rollouts, m_best=3)
-    return space, ti, run, r.misses.tolist(), r.first_hit
+    r = rl_run(w["sim"], data.spec, theta0, sigma * spread, target, decode=decode, bounds=bounds, seed=seed,
+               max_rollouts=max_rollouts, m_best=3)
+    return r.misses.tolist(), r.first_hit, r.lost.tolist()
+
+
+def rl_sessions(data_path: str | os.PathLike, latent_dir: str | os.PathLike,
+                sessions: list[tuple[str, float, tuple[float, float], int]], max_rollouts: int, holder: str,
+                jobs: int = 2, start=(2.5, 0.75), progress: Callable[[int, int], None] | None = None) -> list[tuple]:
+    """RL sessions (space, sigma times the space's spread, target, seed), all from the dataset's
+    throw nearest to ``start``, in ``jobs`` worker processes: per session, in order, its misses,
+    its first hit (None: none) and which rollouts lost the ball."""
+    check_parallel("jobs", jobs)
+    work = [(space, float(sigma), tuple(map(float, target)), int(seed), max_rollouts)
+            for space, sigma, target, seed in sessions]
+    return _run_jobs(_rl_job, work, (str(data_path), str(latent_dir), tuple(start), holder), jobs, progress)
 
 
 def rl_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, out: str | os.PathLike,
@@ -258,43 +271,66 @@ def rl_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, o
     initial throw, in ``jobs`` worker processes (one thread each); rl.csv, rl.json, rl.md, rl.png.
     The summary has, per space, every session's rollouts to the first hit (the maximum where it
     never hit), in the same order of (target, session) for every space: sessions of one (target,
-    session) share their random seed."""
+    session) share their random seed, and the share of rollouts that lost the ball."""
     check_parallel("jobs", jobs)
     with output_dir(out, files=("rl.csv", "rl.json", "rl.md", "rl.png")) as out:
         runs, max_rollouts = config.runs, config.max_rollouts
-        work = [(s, ti, r, max_rollouts, config.seed) for s in RL_SIGMA for ti in range(len(RL_TARGETS))
-                for r in range(runs)]
-        results = _run_jobs(_rl_job, work, (str(data_path), str(latent_dir), tuple(start)), jobs, progress)
+        plan = [(space, ti, r) for space in RL_NAMES for ti in range(len(RL_TARGETS)) for r in range(runs)]
+        done = rl_sessions(data_path, latent_dir, [(space, config.sigmas[space], RL_TARGETS[ti],
+                                                    100_000 * config.seed + 1000 * ti + r) for space, ti, r in plan],
+                           max_rollouts, config.holder, jobs, start, progress)
+        results = [(space, ti, r, *res) for (space, ti, r), res in zip(plan, done)]
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
-        w.writerow(["space", "target_distance", "target_height", "run", "rollout", "miss_m"])
-        for space, ti, run, misses, _ in results:
-            for i, m in enumerate(misses):
-                w.writerow([space, *RL_TARGETS[ti], run, i + 1, f"{m:.6g}"])
+        w.writerow(["space", "target_distance", "target_height", "run", "rollout", "miss_m", "lost"])
+        for space, ti, run, misses, _, lost in results:
+            for i, (m, gone) in enumerate(zip(misses, lost)):
+                w.writerow([space, *RL_TARGETS[ti], run, i + 1, f"{m:.6g}", int(gone)])
         write_atomic(out / "rl.csv", buf.getvalue().encode())
-        summary = {}
-        for space in RL_SIGMA:
-            hits = [h if h is not None else max_rollouts for s, _, _, _, h in results if s == space]
-            n_hit = sum(1 for s, _, _, _, h in results if s == space and h is not None)
-            summary[space] = {"rollouts_to_first_hit_mean": float(np.mean(hits)), "std": float(np.std(hits, ddof=1))
-                              if len(hits) > 1 else 0.0, "hit_share": n_hit / len(hits), "sessions": len(hits),
-                              "first_hits": hits}
+        summary = {space: rl_summary([(h, lost) for s, _, _, _, h, lost in results if s == space], max_rollouts)
+                   for space in RL_NAMES}
         write_atomic(out / "rl.json", (json.dumps({"targets": RL_TARGETS, "runs": runs, "max_rollouts": max_rollouts,
-                                              "seed": config.seed, "sigma": RL_SIGMA, "summary": summary},
-                                             indent=2) + "\n").encode())
+                                                   "seed": config.seed, "holder": config.holder,
+                                                   "sigma": config.sigmas, "summary": summary},
+                                                  indent=2) + "\n").encode())
         lines = ["# Reinforcement learning in the three spaces (Figs. 3.9, 3.10)", "",
                  f"{len(RL_TARGETS)} targets x {runs} sessions per space, at most {max_rollouts} rollouts; a hit is a "
-                 "miss under 2 cm (sessions without a hit count as the maximum).", "", *rl_table(summary)]
+                 f"miss under 2 cm (sessions without a hit count as the maximum); holder {config.holder!r}.", "",
+                 *rl_table(summary)]
         write_atomic(out / "rl.md", ("\n".join(lines) + "\n\n![convergence](rl.png)\n").encode())
         _rl_figure(results, max_rollouts, summary, out / "rl.png")
         return summary
 
 
+def rl_summary(sessions: list[tuple[int | None, list[bool]]], max_rollouts: int) -> dict:
+    """One space's sessions (first hit or None, lost ball per rollout): rollouts to the first hit
+    (a session without a hit counts as ``max_rollouts``), their sd, the share of sessions that hit
+    with its 95 % Clopper-Pearson interval, and the share of rollouts that lost the ball."""
+    from scipy.stats import binomtest
+
+    hits = [h if h is not None else max_rollouts for h, _ in sessions]
+    n_hit = sum(h is not None for h, _ in sessions)
+    ci = binomtest(n_hit, len(hits)).proportion_ci(0.95, method="exact")
+    rollouts = sum(len(lost) for _, lost in sessions)
+    return {"rollouts_to_first_hit_mean": float(np.mean(hits)),
+            "std": float(np.std(hits, ddof=1)) if len(hits) > 1 else 0.0,
+            "hit_share": n_hit / len(hits), "hits": n_hit, "sessions": len(hits),
+            "hit_share_ci95": [float(ci.low), float(ci.high)],
+            "lost_share": sum(map(sum, (lost for _, lost in sessions))) / max(rollouts, 1),
+            "first_hits": hits}
+
+
 def rl_table(summary: dict) -> list[str]:
-    """Fig. 3.10 in Markdown: rollouts to the first hit and the share of sessions that hit, per space."""
-    return ["| space | rollouts to the first hit | sessions that hit |", "|---|---|---|",
-            *(f"| {RL_NAMES[k]} | {v['rollouts_to_first_hit_mean']:.1f} ± {v['std']:.1f} | "
-              f"{100 * v['hit_share']:.0f} % |" for k, v in summary.items())]
+    """Fig. 3.10 in Markdown: rollouts to the first hit, the share of sessions that hit (with its
+    95 % interval where the summary has one) and of rollouts that lost the ball, per space."""
+    def hit(v: dict) -> str:
+        ci = v.get("hit_share_ci95")
+        return f"{100 * v['hit_share']:.0f} %" + (f" ({100 * ci[0]:.0f}-{100 * ci[1]:.0f} %)" if ci else "")
+
+    return ["| space | rollouts to the first hit | sessions that hit (95 % interval) | rollouts that lost the ball |",
+            "|---|---|---|---|",
+            *(f"| {RL_NAMES[k]} | {v['rollouts_to_first_hit_mean']:.1f} ± {v['std']:.1f} | {hit(v)} | "
+              f"{100 * v.get('lost_share', 0.0):.1f} % |" for k, v in summary.items())]
 
 
 def _rl_figure(results, max_rollouts: int, summary: dict, path: Path) -> None:
@@ -308,7 +344,7 @@ def _rl_figure(results, max_rollouts: int, summary: dict, path: Path) -> None:
     colours = {"dmp": "tab:green", "pca": "tab:red", "ae-tanh": "tab:blue"}
     for space, colour in colours.items():
         curves = []
-        for s, _, _, misses, _ in results:
+        for s, _, _, misses, *_ in results:
             if s == space:
                 m = np.minimum(np.asarray(misses), PENALTY_PLOT)
                 curves.append(np.concatenate([m, np.full(max_rollouts - len(m), m[-1])]))
@@ -350,7 +386,7 @@ def augmentation_experiment(data_path: str | os.PathLike, latent_dir: str | os.P
     check_parallel("jobs", jobs)
     with output_dir(out, files=("aug.csv", "aug.json", "aug.md", "aug.png")) as out:
         repetitions, additions = config.repetitions, config.additions
-        work = [(s, r, additions, config.seed, config.model) for s in RL_SIGMA for r in range(repetitions)]
+        work = [(s, r, additions, config.seed, config.model) for s in RL_NAMES for r in range(repetitions)]
         results = _run_jobs(_aug_job, work, (str(data_path), str(latent_dir), (2.5, 0.75)), jobs, progress)
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
@@ -359,7 +395,7 @@ def augmentation_experiment(data_path: str | os.PathLike, latent_dir: str | os.P
             for i, m in enumerate(misses):
                 w.writerow([space, rep, i + 1, f"{m:.6g}"])
         write_atomic(out / "aug.csv", buf.getvalue().encode())
-        curves = {s: np.array([m for sp, _, m in results if sp == s]) for s in RL_SIGMA}
+        curves = {s: np.array([m for sp, _, m in results if sp == s]) for s in RL_NAMES}
         tail, first = max(1, additions // 5), min(10, additions)
         summary = {s: {"first_mean_m": float(c[:, :first].mean()), "first_n": first,
                        "last_mean_m": float(c[:, -tail:].mean()), "last_n": tail, "repetitions": len(c),

@@ -6,7 +6,9 @@ without noise; the reward is exp(-d^2) with d the shortest distance between the 
 the target, in metres (3.33); a throw the robot cannot execute (a joint position or velocity limit
 violated) counts as a 10 m miss. The next theta is the reward-weighted mean of the ``m_best`` best
 rollouts so far (3.8); sigma shrinks to 98 % after every rollout. Autoencoder latent values are
-kept in [-1, 1] (tanh). A run stops at a hit (d < 2 cm) or after ``max_rollouts``.
+kept in [-1, 1] (tanh). A run stops at a hit (d < 2 cm) or after ``max_rollouts``. With the
+simulator's ``"contact"`` holder a rollout can lose the ball before the throw; it then counts as
+the miss of wherever the ball went.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ class RLRun:
     misses: np.ndarray        # (n,) the miss of every rollout, m
     first_hit: int | None     # the rollout (counted from 1) that first hit, or None
     theta: np.ndarray         # the final estimate
+    lost: np.ndarray          # (n,) whether each rollout lost the ball before the throw (holder "contact")
 
 
 def executable(sim: ThrowSimulator, spec, params: np.ndarray) -> bool:
@@ -52,7 +55,7 @@ def rl_run(sim: ThrowSimulator, spec, theta0: np.ndarray, sigma0, target, decode
     theta = np.asarray(theta0, dtype=np.float64).copy()
     sigma = np.broadcast_to(np.asarray(sigma0, dtype=np.float64), theta.shape).copy()
     target = np.asarray(target, dtype=np.float64)
-    tried, rewards, misses = [], [], []
+    tried, rewards, misses, lost = [], [], [], []
     first_hit = None
     for n in range(max_rollouts):
         eps = np.zeros_like(theta) if n % 5 == 4 else rng.normal(0.0, sigma)
@@ -60,10 +63,9 @@ def rl_run(sim: ThrowSimulator, spec, theta0: np.ndarray, sigma0, target, decode
         if bounds is not None:
             star = np.clip(star, *bounds)
         params = decode(star[None])[0]
-        if executable(sim, spec, params):
-            miss = sim.throw_dmp(params, spec, target=target).miss
-        else:
-            miss = PENALTY_M
+        res = sim.throw_dmp(params, spec, target=target) if executable(sim, spec, params) else None
+        miss = PENALTY_M if res is None else res.miss
+        lost.append(res is not None and res.lost)
         tried.append(star)
         misses.append(miss)
         rewards.append(float(reward(miss)))
@@ -76,4 +78,4 @@ def rl_run(sim: ThrowSimulator, spec, theta0: np.ndarray, sigma0, target, decode
         if w.sum() > 0:
             theta = (w[:, None] * np.asarray(tried)[best]).sum(0) / w.sum()  # (3.8)
         sigma *= decay
-    return RLRun(np.asarray(misses), first_hit, theta)
+    return RLRun(np.asarray(misses), first_hit, theta, np.asarray(lost, dtype=bool))

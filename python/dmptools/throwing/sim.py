@@ -3,17 +3,22 @@ hand and a free ball resting in it (3.4).
 
 The arm is driven kinematically: before every physics step its joint positions and velocities
 are set from the joint trajectory (a DMP rollout or a planned throw), so it follows the plan
-exactly. Two holders (``holder=``):
+exactly. Three holders (``holder=``, :data:`HOLDERS`):
 
 * ``"decelerate"`` (default): the ball is held in the holder while the hand speeds up and let go
   at the first step at which the hand's speed falls after reaching half its top speed, as 3.4
   describes the release ("once the hand motion starts slowing down"); from then on it is a free
   body under gravity, touching only the floor (the holder, like an opened gripper, no longer
   collides with it).
-* ``"contact"``: the ball only rests in the holder (a plate with a low rim) and leaves when the
-  contact forces let it. With the holder that the 135 deg level condition of 3.26 implies (its
-  plate 135 deg from the last link), the wrist's rotation keeps pressing the ball onto the plate
-  after the hand slows down, and it leaves about 1.45 times later than planned (docs/throwing.md).
+* ``"contact"``: the ball is not attached (3.4: "placed onto the holder, but was not firmly
+  attached"): until that same let-go only the contact forces of the plate and its rim keep it, so
+  a trajectory that jerks the hand, or turns the plate away, loses the ball before the throw
+  (``ThrowResult.lost``); at the let-go the holder opens. The ball rests against the back rim, at
+  the point the arm's kinematics plan with, so planned throws land where the plan says
+  (docs/throwing.md).
+* ``"plate"``: contact forces alone, the holder never opens. With the plate that the 135 deg level
+  condition of 3.26 implies (135 deg from the last link), the wrist's rotation keeps pressing the
+  ball onto it after the hand slows down, and it leaves about 1.7 times later than planned.
 
 The simulator reports the release state, the ball's flight and the shortest distance between the
 ball's path and the target.
@@ -33,6 +38,7 @@ from dmptools.throwing.arm import Arm
 
 BALL_RADIUS = 0.03
 BALL_MASS = 0.06
+HOLDERS = ("decelerate", "contact", "plate")
 
 
 def model_xml(arm: Arm, timestep: float = 0.001) -> str:
@@ -70,7 +76,7 @@ def model_xml(arm: Arm, timestep: float = 0.001) -> str:
                 contype="0" conaffinity="0"/>
           <body name="holder" pos="0 0 {l3}" euler="0 {tilt} 0">
             <geom name="plate" type="box" pos="0 0 {-r - 0.004}" size="{1.3 * r} {1.3 * r} 0.004" rgba="0.2 0.4 0.8 1"/>
-            <geom name="rim_mx" type="box" pos="{-1.3 * r} 0 {-r / 2}" size="0.003 {1.3 * r} {r / 2}"
+            <geom name="rim_mx" type="box" pos="{-r - 0.0035} 0 {-r / 2}" size="0.003 {1.3 * r} {r / 2}"
                   rgba="0.2 0.4 0.8 1"/>
             <geom name="rim_py" type="box" pos="0 {1.3 * r} {-r / 2}" size="{1.3 * r} 0.003 {r / 2}"
                   rgba="0.2 0.4 0.8 1"/>
@@ -104,6 +110,7 @@ class ThrowResult:
     ball_path: np.ndarray      # (n, 2) ball positions, every step from the start
     miss: float                # shortest distance between the ball's path and the target, m (inf: none)
     landing_x: float           # where the ball comes down to the target's height (nan: never)
+    lost: bool = False         # holder "contact": the ball left the holder before the let-go
 
 
 class ThrowSimulator:
@@ -112,8 +119,8 @@ class ThrowSimulator:
     def __init__(self, arm: Arm | None = None, timestep: float = 0.001, holder: str = "decelerate"):
         import mujoco
 
-        if holder not in ("decelerate", "contact"):
-            raise ValueError(f"holder must be 'decelerate' or 'contact', got {holder!r}")
+        if holder not in HOLDERS:
+            raise ValueError(f"holder must be one of {', '.join(map(repr, HOLDERS))}, got {holder!r}")
         self.arm = arm or Arm()
         self.timestep = timestep
         self.holder = holder
@@ -127,9 +134,13 @@ class ThrowSimulator:
         self._ball_geom = self.model.geom("ball").id
         self._holder_geoms = {self.model.geom(n).id for n in ("plate", "rim_mx", "rim_py", "rim_my")}
         self._grip = self.model.equality("grip").id
-        if holder == "decelerate":  # an opened gripper: the holder no longer touches the ball it let go
-            for g in self._holder_geoms:
-                self.model.geom_contype[g] = self.model.geom_conaffinity[g] = 0
+        self._collides = {g: (int(self.model.geom_contype[g]), int(self.model.geom_conaffinity[g]))
+                          for g in self._holder_geoms}
+
+    def _holder_collides(self, on: bool) -> None:
+        """Whether the holder touches the ball: an opened holder no longer does."""
+        for g, (ct, ca) in self._collides.items():
+            self.model.geom_contype[g], self.model.geom_conaffinity[g] = (ct, ca) if on else (0, 0)
 
     def _holder_contact(self) -> bool:
         d = self.data
@@ -166,6 +177,7 @@ class ThrowSimulator:
         positions (n, 2) every time step until ``duration`` or until it reaches the floor."""
         mj, m, d = self._mj, self.model, self.data
         mj.mj_resetData(m, d)
+        self._holder_collides(False)
         d.qpos[self._ball_q : self._ball_q + 7] = [p0[0], 0.0, p0[1], 1.0, 0.0, 0.0, 0.0]
         d.qvel[self._ball_v : self._ball_v + 6] = [v0[0], 0.0, v0[1], 0.0, 0.0, 0.0]
         mj.mj_forward(m, d)
@@ -198,7 +210,7 @@ class ThrowSimulator:
         vs = np.stack([np.interp(tk, t, qd[:, j]) for j in range(3)], 1)
         vs[(tk <= t[0]) | (tk > t[-1])] = 0.0
         let_go = steps + 1
-        if self.holder == "decelerate":
+        if self.holder != "plate":
             # the first step at which the hand is slower than before, once it has reached half its
             # top speed (a sampled trajectory's speed can wobble while the arm is still slow)
             speed = np.linalg.norm(np.einsum("kij,kj->ki", self.arm.jacobian(qs), vs), axis=1)
@@ -209,17 +221,19 @@ class ThrowSimulator:
         d.qpos[self._arm_q] = q[0]
         self._place_ball(q[0])
         d.eq_active[self._grip] = self.holder == "decelerate"
+        self._holder_collides(self.holder != "decelerate")
         mj.mj_forward(m, d)
         target = None if target is None else np.asarray(target, float)
         path = np.empty((steps + 1, 2))
         released, t_rel, p_rel, v_rel = False, math.nan, np.full(2, np.nan), np.full(2, np.nan)
-        was_in_holder, free_steps, first_free = False, 0, None
+        was_in_holder, free_steps, first_free, lost = False, 0, None, False
         bq, bv = self._ball_q, self._ball_v
         last_dist = math.inf
         for k in range(steps + 1):
             d.qpos[self._arm_q], d.qvel[self._arm_v] = qs[k], vs[k]
-            if k == let_go:
+            if k == let_go and not released:
                 d.eq_active[self._grip] = False
+                self._holder_collides(False)
                 released, t_rel = True, float(tk[k])
                 p_rel, v_rel = d.qpos[[bq, bq + 2]].copy(), d.qvel[[bv, bv + 2]].copy()
             ball_x, ball_z = d.qpos[bq], d.qpos[bq + 2]
@@ -227,7 +241,7 @@ class ThrowSimulator:
             if on_step is not None:  # e.g. rendering; sees the state about to be stepped
                 mj.mj_forward(m, d)
                 on_step(k)
-            if self.holder == "contact" and not released:
+            if self.holder != "decelerate" and not released:  # has the ball left the plate?
                 mj.mj_forward(m, d)
                 contact = self._holder_contact()
                 was_in_holder |= contact
@@ -235,7 +249,7 @@ class ThrowSimulator:
                 if free_steps == 1:
                     first_free = (float(tk[k]), d.qpos[[bq, bq + 2]].copy(), d.qvel[[bv, bv + 2]].copy())
                 if was_in_holder and tk[k] > t[0] and free_steps * dt >= 0.01:
-                    released = True
+                    released, lost = True, self.holder == "contact"
                     t_rel, p_rel, v_rel = first_free
             if ball_z < BALL_RADIUS * 0.5:
                 path = path[: k + 1]
@@ -250,7 +264,7 @@ class ThrowSimulator:
         miss, landing = math.inf, math.nan
         if target is not None:
             miss, landing = _closest(path, target)
-        return ThrowResult(released, t_rel, p_rel, v_rel, path, miss, landing)
+        return ThrowResult(released, t_rel, p_rel, v_rel, path, miss, landing, lost)
 
 
 def _closest(path: np.ndarray, target: np.ndarray) -> tuple[float, float]:
