@@ -49,9 +49,9 @@ def finished(tmp_path_factory):
 def test_the_test_scale_runs_end_to_end_and_its_tables_parse(finished):
     out, md, events, n_steps = finished
     found = tables(md)
-    # the summary; two for Table 2.1, three for Table 2.5, two for Table 3.2 (its GP models), one for each of the
-    # other five; a table of checks each
-    assert len(found) == 14 + 9
+    # the summary; two for Table 2.1, three for Table 2.5, three for Table 3.2 (its GP models), one for each of
+    # the other five; a table of checks each
+    assert len(found) == 15 + 9
     summary = found[0]
     assert [r[0].split("](")[0].lstrip("[") for r in summary[2:4]] == [
         "Table 2.1: robustness of the architectures to noise",

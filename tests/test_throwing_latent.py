@@ -62,8 +62,8 @@ def test_gpr_generalises_to_targets_in_between():
     # every test target lies strictly inside the training box, between training targets
     assert test[:, 0].min() > train[:, 0].min() and test[:, 0].max() < train[:, 0].max()
     # the DMP space alone: the latent spaces are tested through the CLI
-    both = gpr_experiment({}, n_train=10, n_test=7, models=("dissertation", "shared"))
-    for model in ("dissertation", "shared"):
+    both = gpr_experiment({}, n_train=10, n_test=7, models=("dissertation", "shared", "per-output"), restarts=2)
+    for model in ("dissertation", "shared", "per-output"):
         res = both[model]["dmp"]
         assert res["errors"].shape == (49,) and np.median(res["errors"]) < 0.1, model  # metres
         assert res["train_fit"] < 0.5, model
@@ -71,6 +71,8 @@ def test_gpr_generalises_to_targets_in_between():
     kernels = both["dissertation"]["dmp"]["kernel"].split("; ")
     assert len(kernels) > 10 and len(set(kernels)) > 1 and all("AdditiveRBF" in k for k in kernels)
     assert "AdditiveRBF" not in both["shared"]["dmp"]["kernel"]
+    per_output = both["per-output"]["dmp"]["kernel"].split("; ")  # one product-RBF GP per parameter
+    assert len(per_output) == len(kernels) and not any("AdditiveRBF" in k for k in per_output)
 
 
 def test_additive_kernel_is_a_sum_of_one_dimensional_rbfs_and_its_gradient_is_right():
@@ -136,22 +138,25 @@ def test_gpr_command(throws, tmp_path):
     runner = CliRunner()
     assert runner.invoke(app, ["throw-rl", "latent", "--data", str(throws), "--out", str(tmp_path / "lat"),
                                "--epochs", "50"]).exit_code == 0
-    res = runner.invoke(app, ["throw-rl", "gpr", "--latent", str(tmp_path / "lat"), "--out", str(tmp_path / "gpr")])
+    res = runner.invoke(app, ["throw-rl", "gpr", "--latent", str(tmp_path / "lat"), "--out", str(tmp_path / "gpr"),
+                              "--restarts", "2"])
     assert res.exit_code == 0, res.output
     doc = json.loads((tmp_path / "gpr" / "gpr.json").read_text())
     table = doc["table_3_2"]
     assert set(table) == {"dmp", "ae-tanh", "pca"} and all(v["n_test"] == 49 for v in table.values())
-    assert doc["models"] == ["dissertation", "shared"] and doc["by_model"]["dissertation"] == table
+    assert doc["models"] == ["dissertation", "shared", "per-output"] and doc["by_model"]["dissertation"] == table
+    assert doc["restarts"] == 2
     assert set(doc["by_model"]["shared"]) == set(table) and doc["by_model"]["shared"] != table
     assert (tmp_path / "gpr" / "gpr.png").stat().st_size > 0
     rows = (tmp_path / "gpr" / "gpr.csv").read_text().splitlines()
     assert len(rows) == 50 and rows[0].split(",") == ["distance", "height", "error_dmp_m", "error_ae-tanh_m",
                                                        "error_pca_m", "error_dmp_shared_m", "error_ae-tanh_shared_m",
-                                                       "error_pca_shared_m"]
+                                                       "error_pca_shared_m", "error_dmp_per-output_m",
+                                                       "error_ae-tanh_per-output_m", "error_pca_per-output_m"]
     means = {k: np.mean([float(r.split(",")[2 + i]) for r in rows[1:]]) for i, k in enumerate(("dmp", "ae-tanh"))}
     assert means == pytest.approx({k: table[k]["mean_m"] for k in means}, rel=1e-5)
     shown = [line for line in res.output.splitlines() if line.startswith("|")]
-    assert len(shown) == 2 * (2 + 3) and all(line in (tmp_path / "gpr" / "gpr.md").read_text() for line in shown)
+    assert len(shown) == 3 * (2 + 3) and all(line in (tmp_path / "gpr" / "gpr.md").read_text() for line in shown)
     res = runner.invoke(app, ["throw-rl", "gpr", "--latent", str(tmp_path / "none"), "--out", str(tmp_path / "g2")])
     assert res.exit_code == 1 and "throw-rl latent" in res.output
 

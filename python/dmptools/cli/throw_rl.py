@@ -55,15 +55,17 @@ def gpr(
     out: Path = typer.Option(..., "--out", parser=out_path,
                              help="Folder for gpr.md/json/csv/png."),
     seed: int = typer.Option(GPR.seed, "--seed", min=0, help="Seed of the GPR optimiser restarts."),
+    restarts: int = typer.Option(GPR.restarts, "--restarts", min=1, help="Random restarts of each GP's optimiser."),
     models: list[str] = typer.Option(list(GPR.models), "--model",
                                      help="GP model, repeatable (the first is Table 3.2's): dissertation (one GP "
-                                     "per parameter, additive kernel 3.13) or shared (one GP, product RBF)."),
+                                     "per parameter, additive kernel 3.13), shared (one GP, product RBF) or "
+                                     "per-output (one GP per parameter, product RBF)."),
 ) -> None:
     """GPR from target to parameters in the DMP, AE and PCA spaces; Table 3.2 and Fig. 3.13."""
     from dmptools.experiments.throwing import GP_MODEL_NAMES, GPR_NAMES, gpr_table, gpr_table_experiment
 
     with _errors_as_messages():
-        result = gpr_table_experiment(latent, out, GPR(seed=seed, models=tuple(models)),
+        result = gpr_table_experiment(latent, out, GPR(seed=seed, models=tuple(models), restarts=restarts),
                                       progress=lambda k: typer.echo(f"done: {GPR_NAMES[k]}"))
     _show([line for m, t in result["by_model"].items() for line in (f"GP model: {GP_MODEL_NAMES[m]}", *gpr_table(t))],
           out)

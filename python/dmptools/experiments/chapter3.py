@@ -153,11 +153,31 @@ def published_3_2() -> dict[str, Sample]:
     return {k: Sample.summary(*x, pub.N_TEST_THROWS, "test throws") for k, x in pub.TABLE_3_2.items()}
 
 
-def table_3_2_checks(cells: dict[str, Sample]) -> list[Verdict]:
+def table_3_2_checks(cells: dict[str, Sample], throws: dict[str, Sample] | None = None) -> list[Verdict]:
     """The orderings the dissertation's own numbers establish. AE < PCA is not among them (Welch
-    p = 0.09 on its 49 throws, its per-throw errors unpublished): reported, not checked."""
-    return [v.less(cells["ae-tanh"], cells["dmp"], "GPR in the AE space beats the DMP space"),
-            v.less(cells["pca"], cells["dmp"], "GPR in the PCA space beats the DMP space")]
+    p = 0.09 on its 49 throws, its per-throw errors unpublished): reported, not checked. Where no
+    seed changes either cell (PCA against the DMP space), the test is paired over the test throws
+    of ``throws`` (one seed's per-throw errors), the items that do replicate there."""
+    def check(a: str, b: str, claim: str) -> Verdict:
+        found = v.less(cells[a], cells[b], claim)
+        if math.isnan(found.p) and throws is not None and "do not replicate" in found.statistic:
+            found = v.less(throws[a], throws[b], claim)
+        return found
+
+    return [check("ae-tanh", "dmp", "GPR in the AE space beats the DMP space"),
+            check("pca", "dmp", "GPR in the PCA space beats the DMP space")]
+
+
+def _orderings(res: dict, sc: Scale, ctx: dict, model: str) -> str:
+    """Within one GP model: the three spaces' orderings, tested as the checks test them."""
+    cells = table_3_2_cells(res, sc, ctx, model)
+    throws = table_3_2_cells(res, sc, ctx, model, seeds=False)
+    checks = table_3_2_checks(cells, throws)
+    ae_pca = v.less(cells["ae-tanh"], cells["pca"], "")
+    if math.isnan(ae_pca.p):
+        ae_pca = v.less(throws["ae-tanh"], throws["pca"], "")
+    return "; ".join(f"{name} {c.outcome} ({c.statistic}, {c.unit}, n = {c.n})" for name, c in
+                     zip(("AE < DMP", "PCA < DMP", "AE < PCA"), (*checks, ae_pca)))
 
 
 def table_3_2_report(res: dict, sc: Scale, ctx: dict) -> Section:
@@ -172,14 +192,16 @@ def table_3_2_report(res: dict, sc: Scale, ctx: dict) -> Section:
         others += [f"The same training throws with {GP_MODEL_NAMES[m]} (not checked):", "",
                    *gpr_table(_shown(runs, "mean_m", "std_m")), "",
                    f"The checked model ({GP_MODEL_NAMES[n.models[0]]}) against {GP_MODEL_NAMES[m]}: "
-                   f"{_model_comparison(res, sc, ctx, m)}.", ""]
+                   f"{_model_comparison(res, sc, ctx, m)}.", "",
+                   f"Within {GP_MODEL_NAMES[m]}: {_orderings(res, sc, ctx, m)}.", ""]
     lines = [f"GPR trained on {n.n_train} x {n.n_train} targets, tested on the {n.n_test} x {n.n_test} in between, "
              f"every prediction thrown in MuJoCo; {GP_MODEL_NAMES[n.models[0]]}. " + _seeds_text(sc), "",
              *gpr_table(shown), "", *others,
              f"AE against PCA, not checked: here {ae_pca.statistic}; the dissertation's own numbers "
              f"do not establish it ({v.compare(published['ae-tanh'], published['pca'])[0]} on its 49 throws).", "",
              "![GPR errors](steps/throwing-gpr/gpr.png)"]
-    return section(lines, table_3_2_checks(cells), "AE < DMP and PCA < DMP")
+    return section(lines, table_3_2_checks(cells, table_3_2_cells(res, sc, ctx, seeds=False)),
+                   "AE < DMP and PCA < DMP")
 
 
 # ---------------------------------------------------------------- Fig. 3.10

@@ -125,10 +125,12 @@ class GPR:
     n_train: int = 10
     n_test: int = 7
     seed: int = 0
-    models: tuple[str, ...] = ("dissertation", "shared")  # GP models (throwing.GP_MODELS); the first is checked
+    # GP models (throwing.GP_MODELS); the first is checked, the others part its two choices
+    models: tuple[str, ...] = ("dissertation", "shared", "per-output")
+    restarts: int = 10  # random restarts of each GP's optimiser: with 2 the fit depended on the seed
 
     def __post_init__(self):
-        _counts(self, n_train=100, n_test=100)
+        _counts(self, n_train=100, n_test=100, restarts=1000)
         object.__setattr__(self, "models", tuple(self.models))  # a list when read back from a step's JSON
         _models(self, self.models)
         if self.n_test > self.n_train - 1:

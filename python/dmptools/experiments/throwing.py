@@ -109,13 +109,14 @@ def gpr_table_experiment(latent_dir: str | os.PathLike, out: str | os.PathLike, 
     with output_dir(out, files=("gpr.json", "gpr.md", "gpr.csv", "gpr.png")) as out:
         spaces = load_latent_spaces(latent_dir)
         res = gpr_experiment({"ae-tanh": spaces["ae-tanh"], "pca": spaces["pca"]}, seed=seed, progress=progress,
-                             n_train=n_train, n_test=n_test, models=models)
+                             n_train=n_train, n_test=n_test, models=models, restarts=config.restarts)
         tables = {m: {k: {"mean_m": float(v["errors"].mean()), "std_m": float(v["errors"].std(ddof=1)),
                           "n_test": int(len(v["errors"])), "n_train": v["n_train"], "kernel": v["kernel"],
                           "published": TABLE_3_2[k]} for k, v in r.items()} for m, r in res.items()}
         table = tables[models[0]]
         write_atomic(out / "gpr.json", json.dumps({"latent": str(Path(latent_dir).resolve()), "seed": seed,
-                                                   "models": list(models), "table_3_2": table,
+                                                   "restarts": config.restarts, "models": list(models),
+                                                   "table_3_2": table,
                                                    "by_model": tables}, indent=2) + "\n")
         lines = ["# GPR throwing errors (Table 3.2)", "",
                  "Distance between the target and the closest point of the simulated ball flight, m; "
@@ -138,7 +139,8 @@ def gpr_table_experiment(latent_dir: str | os.PathLike, out: str | os.PathLike, 
 
 
 GP_MODEL_NAMES = {"dissertation": "one GP per parameter, additive kernel (3.13), as in the dissertation",
-                  "shared": "one GP for all parameters, product RBF kernel"}
+                  "shared": "one GP for all parameters, product RBF kernel",
+                  "per-output": "one GP per parameter, product RBF kernel"}
 
 
 def gpr_table(table: dict) -> list[str]:

@@ -6,7 +6,8 @@ from dmptools.throwing.ballistics import flight, height_at, release
 from dmptools.throwing.dataset import ThrowingDataset, load_dataset
 from dmptools.throwing.trajectory import start_of_throw, throw_polynomial, throw_timing
 
-GP_MODELS = ("dissertation", "shared")  # throwing.gpr's GP models, named here to be read without scikit-learn
+# throwing.gpr's GP models, named here to be read without scikit-learn
+GP_MODELS = ("dissertation", "shared", "per-output")
 
 __all__ = ["Arm", "GP_MODELS", "ThrowingDataset", "flight", "height_at", "load_dataset", "release", "start_of_throw",
            "throw_polynomial", "throw_timing"]

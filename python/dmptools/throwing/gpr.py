@@ -7,15 +7,19 @@ the intended target (3.4.3: "slightly different for each representation"). GPR m
 to the representation's parameters. Test: the 7 x 7 targets in between the training targets, away
 from the edge, each predicted, decoded and executed.
 
-Two GP models (``GP_MODELS``), both scikit-learn with hyperparameters by maximum likelihood:
+Three GP models (``GP_MODELS``), all scikit-learn with hyperparameters by maximum likelihood:
 
 - ``dissertation`` (the default): one GP per parameter (3.2.2: "theta_k is one of the parameters"),
   each with its own hyperparameters and the additive kernel (3.13)
   sigma_f^2 sum_i exp(-(q_i - q'_i)^2 / (2 l_i^2)) plus noise sigma_n^2;
 - ``shared``: one GP for all parameters, a constant times an anisotropic RBF (a product over the
-  query dimensions) plus white noise.
+  query dimensions) plus white noise;
+- ``per-output``: one GP per parameter, as ``dissertation``, with the kernel of ``shared``: the
+  usual squared exponential, sigma_f^2 exp(-sum_i (q_i - q'_i)^2 / (2 l_i^2)), which (3.13) may
+  mean with its sum misplaced. Between them the three models part the two choices (one GP or one
+  per parameter; an additive or a product kernel), each varied alone.
 
-Outputs are standardised in both (the mean subtracted as in 3.2.2, divided by the spread so that
+Outputs are standardised in all three (the mean subtracted as in 3.2.2, divided by the spread so that
 one set of hyperparameter bounds fits every parameter).
 """
 
@@ -118,10 +122,10 @@ def fit_gpr(queries: np.ndarray, theta: np.ndarray, seed: int = 0, restarts: int
     z = (theta - mean) / scale
     dims = queries.shape[1]
     # bounds in metres and standardised units: with a handful of throws the likelihood is flat
-    if model == "shared":
+    if model in ("shared", "per-output"):
         kernel = (ConstantKernel(1.0, (1e-2, 1e2)) * RBF(length_scale=[0.5] * dims, length_scale_bounds=(0.05, 20.0))
                   + WhiteKernel(1e-4, (1e-8, 1.0)))
-        columns = [z]
+        columns = [z] if model == "shared" else [z[:, j] for j in range(z.shape[1])]
     else:
         kernel = (ConstantKernel(1.0 / dims, (1e-3, 1e2)) * AdditiveRBF(length_scale=[0.5] * dims)
                   + WhiteKernel(1e-4, (1e-8, 1.0)))
@@ -136,7 +140,8 @@ def fit_gpr(queries: np.ndarray, theta: np.ndarray, seed: int = 0, restarts: int
 
 
 def gpr_experiment(spaces: dict, arm: Arm | None = None, seed: int = 0, progress=None,
-                   *, n_train: int, n_test: int, models: tuple[str, ...] = ("dissertation",)) -> dict:
+                   *, n_train: int, n_test: int, models: tuple[str, ...] = ("dissertation",),
+                   restarts: int = 10) -> dict:
     """Throwing errors (m) on the test grid for GPR in the DMP space and in each latent space of
     ``spaces`` ({name: LatentSpace}), for each GP model of ``models`` (fitted to the same training
     throws). Returns {model: {space: {"errors": (49,), "test": (49, 2), ...}}}."""
@@ -161,7 +166,7 @@ def gpr_experiment(spaces: dict, arm: Arm | None = None, seed: int = 0, progress
             queries.append(_closest_point(sim.throw_dmp(p, spec, target=tg).ball_path, tg))
         queries = np.asarray(queries)
         for m in models:
-            gp = fit_gpr(queries, theta, seed, model=m)
+            gp = fit_gpr(queries, theta, seed, restarts=restarts, model=m)
             pred = decode(gp.predict(test_targets))
             refit = gp.predict(queries)  # at its own training queries
             errors = np.array([sim.throw_dmp(p, spec, target=tg).miss for p, tg in zip(pred, test_targets)])
