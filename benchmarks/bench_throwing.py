@@ -83,16 +83,17 @@ def main() -> None:
           f"{len(worse)} (by {np.median(worse) if len(worse) else 0:.1%}, median)")
     print(f"DMP fit error: max {data.dmp_error.max():.2e} rad, median {np.median(data.dmp_error):.2e} rad")
 
-    from dmptools.throwing.sim import ThrowSimulator
+    from dmptools.throwing.sim import HOLDERS, ThrowSimulator
 
-    sim = ThrowSimulator(arm)
     pick = rng.choice(len(data), args.sim_throws, replace=False)
-    t0 = time.perf_counter()
-    misses = np.array([sim.throw_dmp(data.dmp_params[j], data.spec, target=data.targets[j]).miss for j in pick])
-    rate = len(pick) / (time.perf_counter() - t0)
+    rates, misses = {}, {}
+    for holder in ("decelerate", "contact"):  # the contact holder checks its contacts every step
+        sim = ThrowSimulator(arm, holder=holder)
+        t0 = time.perf_counter()
+        misses[holder] = np.array([sim.throw_dmp(data.dmp_params[j], data.spec, target=data.targets[j]).miss
+                                   for j in pick])
+        rates[holder] = len(pick) / (time.perf_counter() - t0)
     from dmptools.throwing.trajectory import throw_polynomial
-
-    from dmptools.throwing.sim import HOLDERS
 
     for holder in HOLDERS:  # the planned throws themselves, every holder
         hsim = ThrowSimulator(arm, holder=holder)
@@ -106,9 +107,11 @@ def main() -> None:
         print(f"planned throws, holder={holder!r} ({len(m)}): miss median {np.median(m):.3f} m, 90th percentile "
               f"{np.percentile(m, 90):.3f} m, max {m.max():.3f} m; release time / planned t_r median "
               f"{np.median(late):.2f}; balls lost {int(lost.sum())}")
-    print(f"\nMuJoCo, one thread: {rate:.1f} simulated DMP throws per second (target >= 20; {len(pick)} throws, "
-          f"1 ms steps, flight until the ball falls away from the target); miss median {np.median(misses):.3f} m, "
-          f"90th percentile {np.percentile(misses, 90):.3f} m")
+    print(f"\nMuJoCo, one thread: {rates['decelerate']:.1f} simulated DMP throws per second, {rates['contact']:.1f} "
+          f"with the contact holder (target >= 20; {len(pick)} throws, 1 ms steps, flight until the ball falls away "
+          f"from the target); miss median {np.median(misses['decelerate']):.3f} m, 90th percentile "
+          f"{np.percentile(misses['decelerate'], 90):.3f} m (contact holder: {np.median(misses['contact']):.3f} m, "
+          f"{np.percentile(misses['contact'], 90):.3f} m)")
 
 
 if __name__ == "__main__":
