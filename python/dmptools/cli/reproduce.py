@@ -24,7 +24,7 @@ def reproduce(
     jobs: int = typer.Option(2, "--jobs", min=1, help="Steps run side by side, each in its own process."),
     threads: int = typer.Option(1, "--threads", min=1, help="Torch threads per job (one beats two per job here)."),
     seeds: int = typer.Option(None, "--seeds", min=1, help="Training seeds per cell (default: the scale's; reduced "
-                                                           "has 3 for Tables 2.2 / 2.3 and 5 for chapter 3)."),
+                                                           "has 3 for Tables 2.2 / 2.3 and 10 for chapter 3)."),
     force: bool = typer.Option(False, "--force", help="Redo every step, finished or not."),
     amnist: Path = typer.Option(None, "--amnist", help="The a-MNIST folder (default ../shared/data/amnist when "
                                                        "present); without it the real-handwriting experiments are "
