@@ -2,11 +2,11 @@
 
     python scripts/rl_by_target.py results/reduced/steps/throwing-rl*/rl.csv [--data throwing.npz]
 
-Per space and target: sessions that hit and the mean rollouts to the first hit (a session without
-a hit counts as its number of rollouts, the maximum). With ``--data``, how far each target lies from
-the nearest throw of the dataset: a target far from every executable throw cannot be hit in any
-space. With several runs, the orderings over the targets that some session hit, tested across the
-runs (paired t on the runs' means, as the report tests seeds).
+Per space and target: sessions that hit (a miss under 2 cm, as ``rl_run`` counts one) and the mean
+rollouts to the first hit (a session without a hit counts as ``--max-rollouts``, RL's maximum). With
+``--data``, how far each target lies from the nearest throw of the dataset: a target far from every
+executable throw cannot be hit in any space. With several runs, the orderings over the targets that
+some session hit, tested across the runs (paired t on the runs' means, as the report tests seeds).
 """
 
 from __future__ import annotations

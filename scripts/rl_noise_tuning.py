@@ -33,6 +33,9 @@ def main() -> None:
     ap.add_argument("--holder", default=RL.holder)
     ap.add_argument("--jobs", type=int, default=2)
     a = ap.parse_args()
+    if a.sessions < 1 or not a.factors or min(a.factors) <= 0:
+        ap.error("--sessions must be at least 1 and every factor positive")
+    a.factors = sorted(set(a.factors))  # ties go to the smaller factor
     plan = [(space, f, target, 9_000_000 + 1000 * ti + r) for space in RL_NAMES for f in a.factors
             for ti, target in enumerate(TUNING_TARGETS) for r in range(a.sessions)]
     done = rl_sessions(a.data, a.latent, plan, a.max_rollouts, a.holder, a.jobs)

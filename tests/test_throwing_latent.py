@@ -181,6 +181,8 @@ def test_rl_in_a_latent_space_improves_its_reward(throws, tmp_path):
 
 
 def test_rl_command(throws, tmp_path):
+    from scipy.stats import binomtest
+
     runner = CliRunner()
     assert runner.invoke(app, ["throw-rl", "latent", "--data", str(throws), "--out", str(tmp_path / "lat"),
                                "--epochs", "50"]).exit_code == 0
@@ -196,7 +198,8 @@ def test_rl_command(throws, tmp_path):
         lost.setdefault(r.split(",")[0], []).append(int(r.split(",")[-1]))
     for space, v in summary.items():  # the summary's share of lost balls is the CSV's
         assert v["lost_share"] == pytest.approx(np.mean(lost[space]))
-        assert v["hit_share_ci95"][0] <= v["hit_share"] <= v["hit_share_ci95"][1]
+        ci = binomtest(v["hits"], v["sessions"]).proportion_ci(method="exact")
+        assert v["hit_share_ci95"] == pytest.approx([ci.low, ci.high]) and v["hits"] == round(v["hit_share"] * 3)
     meta = json.loads((tmp_path / "rl" / "rl.json").read_text())
     assert meta["holder"] == "contact" and set(meta["sigma"]) == set(summary)
     assert (tmp_path / "rl" / "rl.png").stat().st_size > 0

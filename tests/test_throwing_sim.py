@@ -115,7 +115,8 @@ def test_contact_holder_loses_a_ball_that_rolls_out():
     qd[:, 2] = -2.4 * t
     res = ThrowSimulator(arm, holder="contact").throw(t, q, qd, target=[3.0, 0.5])
     assert res.lost and res.released and res.t_release < 0.95
-    assert not ThrowSimulator(arm).throw(t, q, qd, target=[3.0, 0.5]).lost
+    held = ThrowSimulator(arm).throw(t, q, qd, target=[3.0, 0.5])
+    assert held.released and not held.lost and abs(held.t_release - 1.0) < 0.02  # let go where the hand stops
 
 
 def test_closest_distance_to_the_target():

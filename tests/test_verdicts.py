@@ -194,6 +194,7 @@ def test_the_chapter_3_settings_refuse_counts_no_experiment_needs():
                         (lambda: RL(holder="magnet"), "RL.holder must be one of decelerate, contact, plate"),
                         (lambda: RL(sigma_dmp=float("nan")), "RL.sigma_dmp must be a number in"),
                         (lambda: RL(sigma_pca=-0.1), "RL.sigma_pca"),
+                        (lambda: RL(sigma_ae=True), "RL.sigma_ae"),
                         (lambda: Augment(additions=10**6), "Augment.additions"),
                         (lambda: Latent(epochs=True), "Latent.epochs"),
                         (lambda: GPR(n_train=5, n_test=5), "below n_train"),

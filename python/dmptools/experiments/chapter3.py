@@ -238,7 +238,7 @@ def _pooled_hits(summaries: list[dict]) -> dict:
     and the share of rollouts that lost the ball (the mean over seeds)."""
     from scipy.stats import binomtest
 
-    hits = sum(round(x["hit_share"] * x["sessions"]) for x in summaries)
+    hits = sum(x.get("hits", round(x["hit_share"] * x["sessions"])) for x in summaries)
     n = sum(x["sessions"] for x in summaries)
     ci = binomtest(hits, n).proportion_ci(0.95, method="exact")
     return {"hit_share": hits / n, "hit_share_ci95": [float(ci.low), float(ci.high)],
@@ -254,7 +254,8 @@ def fig_3_10_report(res: dict, sc: Scale, ctx: dict) -> Section:
              "without a hit counts as the maximum (censored), the same for every space. Holder "
              f"{sc.rl.holder!r}; exploration noise {', '.join(f'{RL_NAMES[k]} {v:g}' for k, v in sc.rl.sigmas.items())}"
              " times the space's spread. " + _seeds_text(sc) + (" Sessions that hit: over all seeds' sessions, with "
-             "the 95 % Clopper-Pearson interval." if len(runs) > 1 else ""), "",
+             "the 95 % Clopper-Pearson interval; rollouts that lost the ball: the mean of the seeds' shares."
+             if len(runs) > 1 else ""), "",
              *rl_table(shown), "", "![RL](steps/throwing-rl/rl.png)"]
     return section(lines, fig_3_10_checks(fig_3_10_cells(res, sc, ctx)), "AE < PCA < DMP (fewest rollouts)")
 

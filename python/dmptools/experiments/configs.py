@@ -158,7 +158,8 @@ class RL:
             raise ValueError(f"RL.holder must be one of {', '.join(HOLDERS)}, got {self.holder!r}")
         for name in ("sigma_dmp", "sigma_pca", "sigma_ae"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and 0 < value <= 10):
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)
+                                                and 0 < value <= 10):
                 raise ValueError(f"RL.{name} must be a number in (0, 10] (times the space's spread), got {value!r}")
 
     @property

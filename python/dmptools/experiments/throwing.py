@@ -273,7 +273,7 @@ def rl_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, o
     initial throw, in ``jobs`` worker processes (one thread each); rl.csv, rl.json, rl.md, rl.png.
     The summary has, per space, every session's rollouts to the first hit (the maximum where it
     never hit), in the same order of (target, session) for every space: sessions of one (target,
-    session) share their random seed, and the share of rollouts that lost the ball."""
+    session) share their random seed. It also has the share of rollouts that lost the ball."""
     check_parallel("jobs", jobs)
     with output_dir(out, files=("rl.csv", "rl.json", "rl.md", "rl.png")) as out:
         runs, max_rollouts = config.runs, config.max_rollouts
@@ -310,6 +310,8 @@ def rl_summary(sessions: list[tuple[int | None, list[bool]]], max_rollouts: int)
     with its 95 % Clopper-Pearson interval, and the share of rollouts that lost the ball."""
     from scipy.stats import binomtest
 
+    if not sessions:
+        raise ValueError("rl_summary needs at least one session")
     hits = [h if h is not None else max_rollouts for h, _ in sessions]
     n_hit = sum(h is not None for h, _ in sessions)
     ci = binomtest(n_hit, len(hits)).proportion_ci(0.95, method="exact")

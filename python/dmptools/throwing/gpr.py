@@ -95,7 +95,7 @@ class AdditiveRBF(StationaryKernelMixin, Kernel):
 
 class GPRMap:
     """Query points (n, 2) -> parameters (n, k): the standardised outputs predicted by one GP
-    (``shared``) or by one GP per output column (``dissertation``)."""
+    (``shared``) or by one GP per output column (``dissertation``, ``per-output``)."""
 
     def __init__(self, gps: list, mean: np.ndarray, scale: np.ndarray, model: str):
         self.gps, self.mean, self.scale, self.model = gps, mean, scale, model
@@ -111,7 +111,7 @@ class GPRMap:
         return "; ".join(str(g.kernel_) for g in self.gps)
 
 
-def fit_gpr(queries: np.ndarray, theta: np.ndarray, seed: int = 0, restarts: int = 2,
+def fit_gpr(queries: np.ndarray, theta: np.ndarray, seed: int = 0, restarts: int = 10,
             model: str = "dissertation") -> GPRMap:
     """GPR (3.12) from queries (n, 2) to parameters (n, k) with the GP ``model`` of ``GP_MODELS``,
     hyperparameters by maximum likelihood (``restarts`` random restarts of the optimiser)."""

@@ -43,8 +43,8 @@ HOLDERS = ("decelerate", "contact", "plate")
 
 def model_xml(arm: Arm, timestep: float = 0.001) -> str:
     """The MJCF model: floor, three hinge joints with capsule links, a holder (a plate with a low
-    rim at the back and the sides, open towards the target) whose opening faces up when the
-    joints sum to ``arm.holder_up``, and the ball in it."""
+    rim at the back, 0.5 mm behind the ball at rest, and at the sides; open towards the target)
+    whose opening faces up when the joints sum to ``arm.holder_up``, and the ball in it."""
     l1, l2, l3 = arm.links
     r = BALL_RADIUS
     # the holder's opening, in the hand's frame (link along +z): up in the world at sum(q) = holder_up
