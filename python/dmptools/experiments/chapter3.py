@@ -136,15 +136,23 @@ def table_3_2_cells(res: dict, sc: Scale, ctx: dict, model: str | None = None,
                         "test throws", "GPR test targets", suffix)
 
 
+def _less(a: Sample, b: Sample, items: tuple[Sample, Sample] | None, claim: str) -> Verdict:
+    """``a < b`` across seeds; where that test is impossible (no seed changes either cell, as in
+    the PCA and DMP spaces), paired over ``items``, one seed's per-throw errors of the same two
+    cells: the items that do replicate there."""
+    found = v.less(a, b, claim)
+    if math.isnan(found.p) and items is not None:
+        found = v.less(*items, claim)
+    return found
+
+
 def _model_comparison(res: dict, sc: Scale, ctx: dict, other: str) -> str:
-    """The checked GP model against ``other``, per space: across seeds where the seeds replicate
-    the cell, else (PCA, the DMP space) paired over the first seed's test throws."""
+    """The checked GP model against ``other``, per space, tested as :func:`_less` tests."""
     first, parts = sc.gpr.models[0], []
     for k in GPR_NAMES:
         pair = [table_3_2_cells(res, sc, ctx, m)[k] for m in (first, other)]
-        found = v.less(*pair, "")
-        if math.isnan(found.p):  # no test across the seeds: the cell is the same in every seed
-            found = v.less(*[table_3_2_cells(res, sc, ctx, m, seeds=False)[k] for m in (first, other)], "")
+        items = tuple(table_3_2_cells(res, sc, ctx, m, seeds=False)[k] for m in (first, other))
+        found = _less(*pair, items, "")
         parts.append(f"{GPR_NAMES[k]} {found.statistic} ({found.unit}, n = {found.n})")
     return "; ".join(parts)
 
@@ -155,14 +163,10 @@ def published_3_2() -> dict[str, Sample]:
 
 def table_3_2_checks(cells: dict[str, Sample], throws: dict[str, Sample] | None = None) -> list[Verdict]:
     """The orderings the dissertation's own numbers establish. AE < PCA is not among them (Welch
-    p = 0.09 on its 49 throws, its per-throw errors unpublished): reported, not checked. Where no
-    seed changes either cell (PCA against the DMP space), the test is paired over the test throws
-    of ``throws`` (one seed's per-throw errors), the items that do replicate there."""
+    p = 0.09 on its 49 throws, its per-throw errors unpublished): reported, not checked. Each is
+    tested as :func:`_less` tests, ``throws`` holding one seed's per-throw cells."""
     def check(a: str, b: str, claim: str) -> Verdict:
-        found = v.less(cells[a], cells[b], claim)
-        if math.isnan(found.p) and throws is not None and "do not replicate" in found.statistic:
-            found = v.less(throws[a], throws[b], claim)
-        return found
+        return _less(cells[a], cells[b], throws and (throws[a], throws[b]), claim)
 
     return [check("ae-tanh", "dmp", "GPR in the AE space beats the DMP space"),
             check("pca", "dmp", "GPR in the PCA space beats the DMP space")]
@@ -173,9 +177,7 @@ def _orderings(res: dict, sc: Scale, ctx: dict, model: str) -> str:
     cells = table_3_2_cells(res, sc, ctx, model)
     throws = table_3_2_cells(res, sc, ctx, model, seeds=False)
     checks = table_3_2_checks(cells, throws)
-    ae_pca = v.less(cells["ae-tanh"], cells["pca"], "")
-    if math.isnan(ae_pca.p):
-        ae_pca = v.less(throws["ae-tanh"], throws["pca"], "")
+    ae_pca = _less(cells["ae-tanh"], cells["pca"], (throws["ae-tanh"], throws["pca"]), "")
     return "; ".join(f"{name} {c.outcome} ({c.statistic}, {c.unit}, n = {c.n})" for name, c in
                      zip(("AE < DMP", "PCA < DMP", "AE < PCA"), (*checks, ae_pca)))
 
@@ -277,7 +279,7 @@ def fig_3_14_steps(sc: Scale, ctx: dict) -> list[Step]:
 
 
 def _augments(res: dict, sc: Scale) -> list[dict]:
-    sc = _fig_3_14_scale(sc)
+    """Fig. 3.14's summaries, one per seed of ``sc`` (a scale already made by _fig_3_14_scale)."""
     return [res[f"throwing-augment{seed_suffix(s)}"]["summary"] for s in sc.throwing_seeds]
 
 

@@ -13,8 +13,8 @@ exactly. Three holders (``holder=``, :data:`HOLDERS`):
 * ``"contact"``: the ball is not attached (3.4: "placed onto the holder, but was not firmly
   attached"): until that same let-go only the contact forces of the plate and its rim keep it, so
   a trajectory that jerks the hand, or turns the plate away, loses the ball before the throw
-  (``ThrowResult.lost``); at the let-go the holder opens. The ball rests against the back rim, at
-  the point the arm's kinematics plan with, so planned throws land where the plan says
+  (``ThrowResult.lost``); at the let-go the holder opens. The ball rests 0.5 mm from the back rim,
+  at the point the arm's kinematics plan with, so planned throws land where the plan says
   (docs/throwing.md).
 * ``"plate"``: contact forces alone, the holder never opens. With the plate that the 135 deg level
   condition of 3.26 implies (135 deg from the last link), the wrist's rotation keeps pressing the
