@@ -17,10 +17,10 @@ import argparse
 import numpy as np
 
 from dmptools.experiments.configs import RL
-from dmptools.experiments.throwing import RL_NAMES, RL_TARGETS, rl_sessions, rl_summary
+from dmptools.experiments.throwing import RL_NAMES, rl_sessions, rl_summary
 
-TUNING_TARGETS = ((2.5, 1.0), (3.25, 1.25))  # inside Fig. 3.4's area, none of RL_TARGETS
-assert not set(TUNING_TARGETS) & set(RL_TARGETS)
+TUNING_TARGETS = ((2.5, 1.0), (3.25, 1.25))  # inside Fig. 3.4's area, none of RL's targets
+assert not set(TUNING_TARGETS) & set(RL().targets)
 
 
 def main() -> None:

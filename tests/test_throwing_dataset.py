@@ -182,3 +182,13 @@ def test_gen_data_throwing_killed_keeps_the_old_file_and_a_rerun_gives_the_same_
     assert not list(tmp_path.glob("*.tmp"))
     digest = [hashlib.sha256(p.read_bytes()).hexdigest() for p in (out, tmp_path / "whole.npz")]
     assert digest[0] == digest[1]
+
+
+def test_fig_3_10_targets_can_be_thrown_at():
+    """The arm can throw at each of RL's targets within its limits; not at the (3.5, 1.5) m of an
+    earlier version, 18.7 cm from every executable throw of the dataset."""
+    from dmptools.experiments.configs import RL
+
+    targets = RL().targets
+    assert np.array_equal(generate_throws(Arm(), targets).targets, targets)
+    assert len(generate_throws(Arm(), [(3.5, 1.5)]).targets) == 0

@@ -180,6 +180,26 @@ def test_rl_in_a_latent_space_improves_its_reward(throws, tmp_path):
     assert len(run.misses) <= 40 and np.all(np.isfinite(run.misses)) and run.lost.shape == run.misses.shape
 
 
+def test_a_lost_ball_is_never_a_hit(monkeypatch):
+    """A rollout that loses the ball scores as the 10 m penalty, even where the dropped ball
+    happens to pass the target; a throw that passes it is a hit."""
+    from types import SimpleNamespace
+
+    from dmptools.throwing import rl
+    from dmptools.throwing.sim import ThrowResult
+
+    def sim(lost):
+        res = ThrowResult(True, 0.5, np.zeros(2), np.zeros(2), np.zeros((2, 2)), 0.001, 3.0, lost)
+        return SimpleNamespace(throw_dmp=lambda params, spec, target: res)
+
+    monkeypatch.setattr(rl, "executable", lambda sim, spec, params: True)
+    dropped = rl.rl_run(sim(True), None, np.zeros(3), 0.1, [3.0, 1.0], max_rollouts=7)
+    assert dropped.first_hit is None and len(dropped.misses) == 7
+    assert np.all(dropped.misses == rl.PENALTY_M) and dropped.lost.all()
+    thrown = rl.rl_run(sim(False), None, np.zeros(3), 0.1, [3.0, 1.0], max_rollouts=7)
+    assert thrown.first_hit == 1 and thrown.misses.tolist() == [0.001] and not thrown.lost.any()
+
+
 def test_rl_command(throws, tmp_path):
     from scipy.stats import binomtest
 
@@ -187,10 +207,13 @@ def test_rl_command(throws, tmp_path):
     assert runner.invoke(app, ["throw-rl", "latent", "--data", str(throws), "--out", str(tmp_path / "lat"),
                                "--epochs", "50"]).exit_code == 0
     res = runner.invoke(app, ["throw-rl", "rl", "--data", str(throws), "--latent", str(tmp_path / "lat"), "--out",
-                              str(tmp_path / "rl"), "--runs", "1", "--max-rollouts", "6", "--jobs", "2"])
+                              str(tmp_path / "rl"), "--runs", "1", "--max-rollouts", "6", "--jobs", "2",
+                              "--target", "2,0.5", "--target", "3.2,1"])
     assert res.exit_code == 0, res.output
-    summary = json.loads((tmp_path / "rl" / "rl.json").read_text())["summary"]
-    assert set(summary) == {"dmp", "pca", "ae-tanh"} and all(v["sessions"] == 3 for v in summary.values())
+    written = json.loads((tmp_path / "rl" / "rl.json").read_text())
+    summary = written["summary"]
+    assert written["targets"] == [[2.0, 0.5], [3.2, 1.0]]
+    assert set(summary) == {"dmp", "pca", "ae-tanh"} and all(v["sessions"] == 2 for v in summary.values())
     rows = (tmp_path / "rl" / "rl.csv").read_text().splitlines()
     assert rows[0] == "space,target_distance,target_height,run,rollout,miss_m,lost" and len(rows) > 9
     lost = {}
@@ -199,14 +222,17 @@ def test_rl_command(throws, tmp_path):
     for space, v in summary.items():  # the summary's share of lost balls is the CSV's
         assert v["lost_share"] == pytest.approx(np.mean(lost[space]))
         ci = binomtest(v["hits"], v["sessions"]).proportion_ci(method="exact")
-        assert v["hit_share_ci95"] == pytest.approx([ci.low, ci.high]) and v["hits"] == round(v["hit_share"] * 3)
-    meta = json.loads((tmp_path / "rl" / "rl.json").read_text())
+        assert v["hit_share_ci95"] == pytest.approx([ci.low, ci.high]) and v["hits"] == round(v["hit_share"] * 2)
+    meta = written
     assert meta["holder"] == "contact" and set(meta["sigma"]) == set(summary)
     assert (tmp_path / "rl" / "rl.png").stat().st_size > 0
     bad = runner.invoke(app, ["throw-rl", "rl", "--data", str(throws), "--latent", str(tmp_path / "lat"), "--out",
                               str(tmp_path / "rl2"), "--sigma-ae", "0", "--runs", "1"])
     assert bad.exit_code == 1 and "RL.sigma_ae must be a number in (0, 10]" in bad.output
     assert not (tmp_path / "rl2").exists()
+    bad = runner.invoke(app, ["throw-rl", "rl", "--data", str(throws), "--latent", str(tmp_path / "lat"), "--out",
+                              str(tmp_path / "rl2"), "--target", "3;1"])
+    assert bad.exit_code != 0 and "DISTANCE,HEIGHT" in bad.output and not (tmp_path / "rl2").exists()
 
 
 def test_rl_summary_counts_hits_lost_balls_and_the_interval():

@@ -106,17 +106,23 @@ def test_contact_holder_throws_as_planned():
 
 def test_contact_holder_loses_a_ball_that_rolls_out():
     """A wrist that tips the open front of the holder down ever faster (the hand never slows down
-    before the end) spills the ball: lost, before the let-go; a gripping holder keeps it."""
+    before the end, at 0.6 s) spills the ball: lost, before the let-go; the holder still opens at
+    the let-go, while the dropped ball is in the air; a gripping holder keeps the ball."""
     arm = Arm()
-    t = np.linspace(0.0, 1.0, 101)
+    t = np.linspace(0.0, 0.6, 101)
     q = np.zeros((101, 3))
-    q[:, 2] = arm.holder_up - 1.2 * t**2  # the holder's opening turns forward and down
+    q[:, 2] = arm.holder_up - 1.2 * (t / 0.6) ** 2  # the holder's opening turns forward and down
     qd = np.zeros_like(q)
-    qd[:, 2] = -2.4 * t
-    res = ThrowSimulator(arm, holder="contact").throw(t, q, qd, target=[3.0, 0.5])
-    assert res.lost and res.released and res.t_release < 0.95
+    qd[:, 2] = -2.4 * t / 0.6**2
+    sim = ThrowSimulator(arm, holder="contact")
+    plate = sim.model.geom("plate").id
+    touches = []  # whether the plate can touch the ball, at every step
+    res = sim.throw(t, q, qd, target=[3.0, 0.5], on_step=lambda k: touches.append(bool(sim.model.geom_contype[plate])))
+    assert res.lost and res.released and res.t_release < 0.5
+    # steps count from the start of the 50 ms settle: the let-go comes just after 650
+    assert all(touches[:640]) and not any(touches[660:]) and len(touches) > 700
     held = ThrowSimulator(arm).throw(t, q, qd, target=[3.0, 0.5])
-    assert held.released and not held.lost and abs(held.t_release - 1.0) < 0.02  # let go where the hand stops
+    assert held.released and not held.lost and abs(held.t_release - 0.6) < 0.02  # let go where the hand stops
 
 
 def test_closest_distance_to_the_target():

@@ -195,6 +195,11 @@ def test_the_chapter_3_settings_refuse_counts_no_experiment_needs():
                         (lambda: RL(sigma_dmp=float("nan")), "RL.sigma_dmp must be a number in"),
                         (lambda: RL(sigma_pca=-0.1), "RL.sigma_pca"),
                         (lambda: RL(sigma_ae=True), "RL.sigma_ae"),
+                        (lambda: RL(targets=()), "RL.targets must be distinct"),
+                        (lambda: RL(targets=((3.0, float("nan")),)), "RL.targets"),
+                        (lambda: RL(targets=((3.0, 1.0), (3.0, 1.0))), "RL.targets"),
+                        (lambda: RL(targets=((-1.0, 1.0),)), "RL.targets"),
+                        (lambda: RL(targets=(3.0, 1.0)), "RL.targets"),
                         (lambda: Augment(additions=10**6), "Augment.additions"),
                         (lambda: Latent(epochs=True), "Latent.epochs"),
                         (lambda: GPR(n_train=5, n_test=5), "below n_train"),
@@ -202,6 +207,7 @@ def test_the_chapter_3_settings_refuse_counts_no_experiment_needs():
         with pytest.raises(ValueError, match=match):
             make()
     assert Augment(additions=3).additions == 3
+    assert RL(targets=[[2, 0.5]]).targets == ((2.0, 0.5),)  # a step's JSON lists
 
 
 def test_fig_3_10_over_ten_seeds_is_paired_by_seed_and_pools_the_hit_rate():

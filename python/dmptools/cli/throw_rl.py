@@ -9,7 +9,7 @@ from pathlib import Path
 
 import typer
 
-from dmptools.cli.paths import out_path
+from dmptools.cli.paths import out_path, point
 from dmptools.experiments.configs import GPR, RL, Augment, Latent
 
 app = typer.Typer(help="Robot ball throwing (chapter 3): latent spaces, reinforcement learning, GPR.",
@@ -89,6 +89,9 @@ def rl(
                                     "the spread of each component."),
     sigma_ae: float = typer.Option(RL.sigma_ae, "--sigma-ae", help="Exploration noise in the AE space, times the "
                                    "spread of each latent value."),
+    targets: list[str] = typer.Option([], "--target", parser=point, metavar="D,H",
+                                      help="A target's distance and height, m, repeatable (default: Fig. 3.10's "
+                                      + "; ".join(f"{d:g},{h:g}" for d, h in RL().targets) + ")."),
     jobs: int = typer.Option(2, "--jobs", min=1, help="Worker processes (one thread each)."),
 ) -> None:
     """Reward-weighted policy learning in the DMP, PCA and AE spaces; Figs. 3.9 and 3.10."""
@@ -97,7 +100,7 @@ def rl(
 
     with _errors_as_messages(), count_progress("RL sessions") as progress:
         config = RL(runs=runs, max_rollouts=max_rollouts, seed=seed, holder=holder, sigma_dmp=sigma_dmp,
-                    sigma_pca=sigma_pca, sigma_ae=sigma_ae)
+                    sigma_pca=sigma_pca, sigma_ae=sigma_ae, **({"targets": tuple(targets)} if targets else {}))
         summary = rl_experiment(data, latent, out, config, jobs=jobs, progress=progress)
     _show(rl_table(summary), out)
 

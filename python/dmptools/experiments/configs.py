@@ -151,9 +151,21 @@ class RL:
     sigma_dmp: float = 0.1
     sigma_pca: float = 0.3
     sigma_ae: float = 0.8
+    # (distance, height) of each target, m, like the red crosses of Fig. 3.4, each within 1.3 cm of a
+    # dataset throw (the executable region ends at 1.26 m height at 3.5 m; docs/throwing.md)
+    targets: tuple[tuple[float, float], ...] = ((2.0, 0.5), (3.0, 1.0), (3.5, 1.0))
 
     def __post_init__(self):
         _counts(self, runs=10_000, max_rollouts=100_000)
+        try:  # a step's JSON configuration gives lists
+            targets = tuple((float(d), float(h)) for d, h in self.targets)
+        except (TypeError, ValueError):
+            targets = ()
+        if not targets or not all(math.isfinite(d) and math.isfinite(h) and 0 < d <= 20 and 0 <= h <= 10
+                                  for d, h in targets) or len(set(targets)) != len(targets):
+            raise ValueError(f"RL.targets must be distinct (distance, height) pairs, 0 < distance <= 20 m and "
+                             f"0 <= height <= 10 m, got {self.targets!r}")
+        object.__setattr__(self, "targets", targets)
         if self.holder not in HOLDERS:
             raise ValueError(f"RL.holder must be one of {', '.join(HOLDERS)}, got {self.holder!r}")
         for name in ("sigma_dmp", "sigma_pca", "sigma_ae"):

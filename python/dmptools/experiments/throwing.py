@@ -168,7 +168,6 @@ def _gpr_figure(res: dict, path: Path) -> None:
     save_figure(fig, path)
 
 
-RL_TARGETS = ((2.0, 0.5), (3.0, 1.0), (3.5, 1.5))  # like the red crosses of Fig. 3.4
 RL_NAMES = {"dmp": "DMP", "pca": "PCA", "ae-tanh": "AE"}
 _WORKER: dict = {}
 
@@ -277,8 +276,9 @@ def rl_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, o
     check_parallel("jobs", jobs)
     with output_dir(out, files=("rl.csv", "rl.json", "rl.md", "rl.png")) as out:
         runs, max_rollouts = config.runs, config.max_rollouts
-        plan = [(space, ti, r) for space in RL_NAMES for ti in range(len(RL_TARGETS)) for r in range(runs)]
-        done = rl_sessions(data_path, latent_dir, [(space, config.sigmas[space], RL_TARGETS[ti],
+        targets = config.targets
+        plan = [(space, ti, r) for space in RL_NAMES for ti in range(len(targets)) for r in range(runs)]
+        done = rl_sessions(data_path, latent_dir, [(space, config.sigmas[space], targets[ti],
                                                     100_000 * config.seed + 1000 * ti + r) for space, ti, r in plan],
                            max_rollouts, config.holder, jobs, start, progress)
         results = [(space, ti, r, *res) for (space, ti, r), res in zip(plan, done)]
@@ -287,16 +287,16 @@ def rl_experiment(data_path: str | os.PathLike, latent_dir: str | os.PathLike, o
         w.writerow(["space", "target_distance", "target_height", "run", "rollout", "miss_m", "lost"])
         for space, ti, run, misses, _, lost in results:
             for i, (m, gone) in enumerate(zip(misses, lost)):
-                w.writerow([space, *RL_TARGETS[ti], run, i + 1, f"{m:.6g}", int(gone)])
+                w.writerow([space, *targets[ti], run, i + 1, f"{m:.6g}", int(gone)])
         write_atomic(out / "rl.csv", buf.getvalue().encode())
         summary = {space: rl_summary([(h, lost) for s, _, _, _, h, lost in results if s == space], max_rollouts)
                    for space in RL_NAMES}
-        write_atomic(out / "rl.json", (json.dumps({"targets": RL_TARGETS, "runs": runs, "max_rollouts": max_rollouts,
+        write_atomic(out / "rl.json", (json.dumps({"targets": targets, "runs": runs, "max_rollouts": max_rollouts,
                                                    "seed": config.seed, "holder": config.holder,
                                                    "sigma": config.sigmas, "summary": summary},
                                                   indent=2) + "\n").encode())
         lines = ["# Reinforcement learning in the three spaces (Figs. 3.9, 3.10)", "",
-                 f"{len(RL_TARGETS)} targets x {runs} sessions per space, at most {max_rollouts} rollouts; a hit is a "
+                 f"{len(targets)} targets x {runs} sessions per space, at most {max_rollouts} rollouts; a hit is a "
                  f"miss under 2 cm (sessions without a hit count as the maximum); holder {config.holder!r}.", "",
                  *rl_table(summary)]
         write_atomic(out / "rl.md", ("\n".join(lines) + "\n\n![convergence](rl.png)\n").encode())

@@ -7,8 +7,9 @@ the target, in metres (3.33); a throw the robot cannot execute (a joint position
 violated) counts as a 10 m miss. The next theta is the reward-weighted mean of the ``m_best`` best
 rollouts so far (3.8); sigma shrinks to 98 % after every rollout. Autoencoder latent values are
 kept in [-1, 1] (tanh). A run stops at a hit (d < 2 cm) or after ``max_rollouts``. With the
-simulator's ``"contact"`` holder a rollout can lose the ball before the throw; it then counts as
-the miss of wherever the ball went.
+simulator's ``"contact"`` holder a rollout can lose the ball before the throw (3.5.2.1: the robot
+"loses the ball before making the actual throw"); that is no throw, so it counts as the 10 m miss
+of a throw that cannot be executed, and never as a hit, wherever the dropped ball went.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import numpy as np
 
 from dmptools.throwing.sim import ThrowSimulator
 
-PENALTY_M = 10.0  # the miss assigned to a throw the robot cannot execute (3.5.2.2)
+PENALTY_M = 10.0  # the miss assigned to a throw the robot cannot execute (3.5.2.2) or that lost the ball
 
 
 def reward(miss):
@@ -64,8 +65,9 @@ def rl_run(sim: ThrowSimulator, spec, theta0: np.ndarray, sigma0, target, decode
             star = np.clip(star, *bounds)
         params = decode(star[None])[0]
         res = sim.throw_dmp(params, spec, target=target) if executable(sim, spec, params) else None
-        miss = PENALTY_M if res is None else res.miss
-        lost.append(res is not None and res.lost)
+        gone = res is not None and res.lost
+        miss = PENALTY_M if res is None or gone else res.miss
+        lost.append(gone)
         tried.append(star)
         misses.append(miss)
         rewards.append(float(reward(miss)))

@@ -231,11 +231,12 @@ class ThrowSimulator:
         last_dist = math.inf
         for k in range(steps + 1):
             d.qpos[self._arm_q], d.qvel[self._arm_v] = qs[k], vs[k]
-            if k == let_go and not released:
+            if k == let_go:  # the holder opens, also after it has lost the ball
                 d.eq_active[self._grip] = False
                 self._holder_collides(False)
-                released, t_rel = True, float(tk[k])
-                p_rel, v_rel = d.qpos[[bq, bq + 2]].copy(), d.qvel[[bv, bv + 2]].copy()
+                if not released:
+                    released, t_rel = True, float(tk[k])
+                    p_rel, v_rel = d.qpos[[bq, bq + 2]].copy(), d.qvel[[bv, bv + 2]].copy()
             ball_x, ball_z = d.qpos[bq], d.qpos[bq + 2]
             path[k] = (ball_x, ball_z)
             if on_step is not None:  # e.g. rendering; sees the state about to be stepped
