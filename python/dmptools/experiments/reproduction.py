@@ -124,13 +124,19 @@ def reproduce(out: str | os.PathLike, scale: str = "demo", only: Sequence[str] =
         return out / "report.md"
 
 
-def _verdict(s: Section) -> str:
-    if s.held is None:
+def verdict(held: bool | None, outcomes: Sequence[str]) -> str:
+    """An experiment's result line: from whether it held (None: nothing to check) and the outcome
+    of each of its checks (report.json has both)."""
+    if held is None:
         return "nothing to check"
-    if not s.checks:
-        return "held" if s.held else "**did not hold**"
-    judged = [c for c in s.checks if c.outcome != "nothing to compare"]
-    return "held" if s.held else f"**{sum(c.held for c in judged)} of {len(judged)} checks held**"
+    if not outcomes:
+        return "held" if held else "**did not hold**"
+    judged = [o for o in outcomes if o != "nothing to compare"]
+    return "held" if held else f"**{sum(o == 'held' for o in judged)} of {len(judged)} checks held**"
+
+
+def _verdict(s: Section) -> str:
+    return verdict(s.held, [c.outcome for c in s.checks])
 
 
 def _seeds_per_cell(sc: Scale) -> dict[str, list[int]]:

@@ -1,0 +1,66 @@
+"""docs/results.md's reduced section against the committed report it summarises: it holds the
+report's digest, the report's verdicts are those of its report.json, and every number in the
+notes after the digest is one of the report's."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from dmptools.experiments.digest import BEGIN, END, digest, digest_in, sections, summary_results
+from dmptools.experiments.reproduction import verdict
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+REPORT = "docs/reduced/report.md"
+NUMBER = re.compile(r"(?<![\w.])-?\d+\.\d+(?![\w.])")
+
+
+def _reduced() -> str:
+    return (DOCS / "results.md").read_text(encoding="utf-8").split("## Reduced scale", 1)[1]
+
+
+def _report() -> str:
+    return (DOCS / "reduced" / "report.md").read_text(encoding="utf-8")
+
+
+def test_the_docs_hold_the_digest_of_the_committed_report():
+    held = digest_in(_reduced(), REPORT)
+    assert held == digest(_report(), "reduced/report.md")
+    assert BEGIN.format(path=REPORT, link="reduced/report.md") in _reduced()
+
+
+def test_the_reports_verdicts_are_its_json():
+    report = _report()
+    meta = json.loads((DOCS / "reduced" / "report.json").read_text(encoding="utf-8"))
+    results, parts = summary_results(report), sections(report)
+    assert list(results) == list(parts) == list(meta["experiments"]) and len(results) == 11
+    for name, e in meta["experiments"].items():
+        line = verdict(e["held"], [c["outcome"] for c in e["checks"]])
+        assert results[name] == line, name
+        assert f"Result ({e['claim']}): {line}." in parts[name], name
+        for c in e["checks"]:  # each check's row, as the report prints it
+            shown = f"**{c['outcome']}**" if c["outcome"] == "not reproduced" else c["outcome"]
+            assert f"| {c['claim']} | {shown} | {c['statistic']} |" in report, c["claim"]
+
+
+def test_every_number_of_the_notes_is_the_reports():
+    notes = _reduced().split(END, 1)[1]
+    known = set(NUMBER.findall(_report()))
+    numbers = NUMBER.findall(notes)
+    assert len(numbers) > 30
+    assert [x for x in numbers if x not in known] == []
+
+
+def test_a_changed_report_no_longer_matches(tmp_path):
+    """The check can fail: one changed number of the report changes its digest, and a page
+    without the markers is refused."""
+    report = _report()
+    row = next(x for x in report.splitlines() if x.startswith("| CIMEDNet (End-to-End) |"))  # Table 2.1's
+    changed = report.replace(row, NUMBER.sub(lambda m: f"{float(m.group(0)) + 0.001:.3f}", row, count=1), 1)
+    assert changed != report
+    assert digest(changed, "reduced/report.md") != digest_in(_reduced(), REPORT)
+    with pytest.raises(ValueError, match="no digest of"):
+        digest_in("# a page without one", REPORT)
