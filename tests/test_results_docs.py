@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from dmptools.experiments.digest import BEGIN, END, digest, digest_in, sections, summary_results
+from dmptools.experiments.digest import BEGIN, END, digest, digest_in, sections, splice, summary_results
 from dmptools.experiments.reproduction import verdict
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
@@ -64,3 +64,38 @@ def test_a_changed_report_no_longer_matches(tmp_path):
     assert digest(changed, "reduced/report.md") != digest_in(_reduced(), REPORT)
     with pytest.raises(ValueError, match="no digest of"):
         digest_in("# a page without one", REPORT)
+
+
+def test_splice_puts_a_newer_runs_experiment_into_the_report(tmp_path):
+    """A newer run's Fig. 3.10 replaces the report's: section, summary row, verdict and step
+    times; the other experiments stay as they were, and an unknown experiment is refused."""
+    report, meta = _report(), json.loads((DOCS / "reduced" / "report.json").read_text(encoding="utf-8"))
+    base, new = tmp_path / "base", tmp_path / "new"
+    base.mkdir(), new.mkdir()
+    (base / "report.md").write_text(report, encoding="utf-8")
+    (base / "report.json").write_text(json.dumps(meta), encoding="utf-8")
+    section = sections(report)["fig-3.10"]
+    text = "\n".join(section)
+    as_text = "*(figure RL: steps/throwing-rl/rl.png in the run's folder, results/reduced)*"
+    newer = report.replace(text, text.replace("): held.", "): **did not hold**.").replace(
+        as_text, "![RL](steps/throwing-rl/rl.png)"))
+    newer = newer.replace("| AE < PCA < DMP (fewest rollouts) | held |", "| AE < PCA < DMP (fewest rollouts) | "
+                          "**did not hold** |")
+    (new / "report.md").write_text(newer, encoding="utf-8")
+    changed = json.loads(json.dumps(meta))
+    changed["experiments"]["fig-3.10"]["held"] = False
+    changed["step_seconds"] = {"throwing-rl": 1.0}
+    changed["commit"] = "abc"
+    (new / "report.json").write_text(json.dumps(changed), encoding="utf-8")
+    with pytest.raises(ValueError, match="'fig-3.11' is not in both reports"):
+        splice(base, new, ["fig-3.11"])
+    js = splice(base, new, ["fig-3.10"])
+    out = (base / "report.md").read_text(encoding="utf-8")
+    assert summary_results(out)["fig-3.10"] == "**did not hold**" and out != report
+    assert as_text in out and "![" not in out
+    assert {k: v for k, v in sections(out).items() if k != "fig-3.10"} == \
+        {k: v for k, v in sections(report).items() if k != "fig-3.10"}
+    assert js["experiments"]["fig-3.10"]["held"] is False and js["step_seconds"]["throwing-rl"] == 1.0
+    assert js["spliced"] == [{"experiments": ["fig-3.10"], "commit": "abc"}]
+    assert json.loads((base / "report.json").read_text(encoding="utf-8")) == js
+

@@ -1,17 +1,27 @@
-"""The digest of a reproduction report that docs/results.md shows: the report's summary table,
-then per experiment its own tables (not the dissertation's, not the checks) and its result line,
-each linked to the report. Written between two markers, so that a test can check that the docs
-hold the digest of the committed report, and that the report's verdicts are its report.json's:
+"""Reports for the docs. The digest of a reproduction report that docs/results.md shows: the
+report's summary table, then per experiment its own tables (not the dissertation's, not the
+checks) and its result line, each linked to the report. Written between two markers, so that a
+test can check that the docs hold the digest of the committed report, and that the report's
+verdicts are its report.json's:
 
     python -m dmptools.experiments.digest docs/reduced/report.md --link reduced/report.md
+
+``splice`` puts experiments of a newer run into a report (its sections, summary rows, verdicts
+and step times), where the rest of the report's steps are not at hand to render it again:
+
+    python -m dmptools.experiments.digest --splice results/new --only fig-3.10 docs/reduced
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import re
+from pathlib import Path
 
-__all__ = ["BEGIN", "END", "digest", "digest_in", "sections", "summary_results"]
+from dmptools.fileio import write_atomic
+
+__all__ = ["BEGIN", "END", "digest", "digest_in", "figures_as_text", "sections", "splice", "summary_results"]
 
 BEGIN = "<!-- the digest of {path}: python -m dmptools.experiments.digest {path} --link {link} -->"
 END = "<!-- end of the digest -->"
@@ -92,11 +102,78 @@ def digest_in(doc: str, path: str) -> str:
     return doc.split(begin + "\n", 1)[1].split(END, 1)[0]
 
 
+def _block(report: str, name: str) -> tuple[int, int]:
+    """Where the section ``name`` (its anchor to the next anchor or the closing line) lies in ``report``."""
+    start = report.find(f'<a id="{name}"></a>\n')
+    if start < 0:
+        raise ValueError(f"the report has no section {name!r}")
+    ends = [i for i in (report.find('\n<a id="', start + 1), report.find("\nThe compute time of every step", start))
+            if i >= 0]
+    return start, min(ends) + 1 if ends else len(report)
+
+
+def _read(folder: Path) -> tuple[str, dict]:
+    return ((folder / "report.md").read_text(encoding="utf-8"),
+            json.loads((folder / "report.json").read_text(encoding="utf-8")))
+
+
+def figures_as_text(report: str, run: str) -> str:
+    """The report's figures (``![label](path)``, relative to the run's folder) as text naming the
+    run's folder ``run``: a copy of the report kept in the docs links no missing file."""
+    def text(m: re.Match) -> str:
+        return f"*(figure {m.group(1)}: {m.group(2)} in the run's folder, {run})*"
+
+    return re.sub(r"!\[([^\]]*)\]\(([^)]+)\)", text, report)
+
+
+def splice(base: str | Path, new: str | Path, names: list[str], run: str = "results/reduced") -> dict:
+    """Replaces the experiments ``names`` of the report in folder ``base`` (report.md, report.json)
+    by those of the report in folder ``new``: their sections (figures as text naming ``run``, see
+    :func:`figures_as_text`), summary rows, verdicts and step times; report.json records the splice
+    (the experiments and the newer run's commit). Both files are checked before either is written."""
+    base, new = Path(base), Path(new)
+    md, js = _read(base)
+    new_md, new_js = _read(new)
+    new_md = figures_as_text(new_md, run)
+    if not names:
+        raise ValueError("name at least one experiment to splice")
+    if js["scale"] != new_js["scale"]:
+        raise ValueError(f"the reports are of different scales: {js['scale']} and {new_js['scale']}")
+    for name in names:
+        if name not in js["experiments"] or name not in new_js["experiments"]:
+            raise ValueError(f"{name!r} is not in both reports")
+        a, b = _block(md, name)
+        c, d = _block(new_md, name)
+        md = md[:a] + new_md[c:d] + md[b:]
+        row = re.compile(rf"^\| \[[^\]]+\]\(#{re.escape(name)}\) \|.*$", re.M)
+        line, old_line = row.search(new_md), row.search(md)
+        if line is None or old_line is None:
+            raise ValueError(f"a report has no summary row for {name!r}")
+        md = md.replace(old_line.group(0), line.group(0), 1)
+        js["experiments"][name] = new_js["experiments"][name]
+    js["step_seconds"].update(new_js["step_seconds"])
+    js["compute_hours"] = round(sum(js["step_seconds"].values()) / 3600, 2)
+    js.setdefault("spliced", []).append({"experiments": names, "commit": new_js.get("commit")})
+    sections(md)  # still a report
+    write_atomic(base / "report.md", md)
+    write_atomic(base / "report.json", json.dumps(js, indent=2) + "\n")
+    return js
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("report", help="a report.md written by `dmptools reproduce`")
-    ap.add_argument("--link", required=True, help="the report's path as the docs page links it")
+    ap.add_argument("report", help="a report.md written by `dmptools reproduce` (with --splice: its folder)")
+    ap.add_argument("--link", help="the report's path as the docs page links it")
+    ap.add_argument("--splice", metavar="NEW", help="folder of a newer report whose experiments (--only) replace these")
+    ap.add_argument("--only", action="append", default=[], help="an experiment to splice (repeatable)")
+    ap.add_argument("--run", default="results/reduced", help="the run's folder as the spliced figures name it")
     a = ap.parse_args()
+    if a.splice:
+        js = splice(a.report, a.splice, a.only, a.run)
+        print(f"spliced {', '.join(a.only)} into {a.report}: {js['compute_hours']} core-hours in the steps")
+        return
+    if not a.link:
+        ap.error("--link is needed for a digest")
     with open(a.report, encoding="utf-8") as f:
         text = f.read()
     print(BEGIN.format(path=a.report, link=a.link))
