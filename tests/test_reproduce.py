@@ -73,6 +73,9 @@ def test_the_test_scale_runs_end_to_end_and_its_tables_parse(finished):
     assert all(isinstance(v["held"], bool) for v in report["experiments"].values())
     started = [s.name for k, s, _ in events if k == "start"]
     assert len(started) == len(set(started)) == n_steps  # shared steps (datasets, runs) run once
+    # which code ran the steps: every marker records it, the report counts them and says so
+    assert sum(report["step_commits"].values()) == n_steps
+    assert ("Every step ran at commit" in md) == (len(report["step_commits"]) == 1)
 
 
 def test_a_second_run_does_no_work_and_gives_the_same_report(finished):
@@ -186,6 +189,22 @@ def test_keys_follow_the_configuration_and_what_a_step_reads():
         keys([b])
     with pytest.raises(ReproduceError, match="two different steps"):
         keys([a, Step("a", "digits", {"variant": "gray", "settings": {"n_per_digit": 1}})])
+
+
+def test_a_kinds_version_changes_its_keys_and_no_other(monkeypatch):
+    """A step kind whose code changed its results (steps.VERSIONS) gets new keys, and so does what
+    reads from it; the keys of other kinds stay as they were."""
+    from dmptools.experiments import steps
+
+    a = Step("a", "digits", {"variant": "s-mnist", "settings": {"n_per_digit": 1}})
+    b = Step("b", "judge", {"x": "@a/data.npz"})
+    c = Step("c", "throwing-data", {"per_metre": 4})
+    before = keys([a, b, c])
+    monkeypatch.setitem(steps.VERSIONS, "judge", 7)
+    after = keys([a, b, c])
+    assert after["b"] != before["b"] and after["a"] == before["a"] and after["c"] == before["c"]
+    monkeypatch.setitem(steps.VERSIONS, "digits", 2)
+    assert keys([a, b, c])["a"] != before["a"] and keys([a, b, c])["b"] != after["b"]
 
 
 def test_a_failed_step_stops_its_dependents_and_the_rest_finish(tmp_path):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from dmptools.experiments import chapter2, chapter3, realwriting
 from dmptools.experiments.configs import SCALES, Scale
-from dmptools.experiments.runner import ReproduceError, Step, run_plan, step_seconds
+from dmptools.experiments.runner import ReproduceError, Step, code_commit, run_plan, step_commits, step_seconds
 from dmptools.experiments.sections import Experiment, Section
 from dmptools.fileio import folder_lock, output_dir, write_atomic
 from dmptools.parallel import check_parallel
@@ -112,12 +112,14 @@ def reproduce(out: str | os.PathLike, scale: str = "demo", only: Sequence[str] =
             results = run_plan(steps, out, jobs=jobs, threads=threads, force=force, events=events)
             sections = {n: EXPERIMENTS[n].report(results, sc, ctx) for n in chosen}
             seconds = step_seconds(out, [s.name for s in steps])
-            text = report_md(scale, sections, skipped, seeds)
+            commits = step_commits(out, [s.name for s in steps])
+            text = report_md(scale, sections, skipped, seeds, commits)
             write_atomic(out / "report.md", text)
             experiments = {n: {"held": s.held, "claim": s.claim, "checks": [_plain(asdict(c)) for c in s.checks]}
                            for n, s in sections.items()}
-            summary = {"scale": scale, "seeds": seeds, "commit": _commit(), "seeds_per_cell": _seeds_per_cell(sc),
+            summary = {"scale": scale, "seeds": seeds, "commit": code_commit(), "seeds_per_cell": _seeds_per_cell(sc),
                        "experiments": experiments, "skipped": skipped, "step_seconds": seconds,
+                       "step_commits": {c: len(n) for c, n in commits.items()},
                        "compute_hours": round(sum(seconds.values()) / 3600, 2),
                        "wall_seconds_this_call": round(time.time() - t0, 1)}
             write_atomic(out / "report.json", json.dumps(summary, indent=2) + "\n")
@@ -151,26 +153,25 @@ def _plain(check: dict) -> dict:
     return {k: (None if isinstance(v, float) and v != v else v) for k, v in check.items()}
 
 
-def _commit() -> str | None:
-    """The git commit of the code that wrote a report, where it runs from a checkout."""
-    import subprocess
-
-    try:
-        r = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True, text=True,
-                           timeout=10)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return r.stdout.strip() or None if r.returncode == 0 else None
+def _provenance(commits: dict[str, list[str]]) -> str:
+    """Which code ran the steps: one commit, or several (a report of mixed code says so)."""
+    if len(commits) == 1:
+        return f"Every step ran at commit {next(iter(commits))}."
+    return (f"**The steps ran at {len(commits)} commits**: " + "; ".join(f"{c} ({len(n)} steps)" for c, n in
+                                                                         commits.items()) + ".")
 
 
-def report_md(scale: str, sections: dict[str, Section], skipped: list[str], seeds: int | None = None) -> str:
-    """The report: a summary line per experiment, then each experiment's section."""
+def report_md(scale: str, sections: dict[str, Section], skipped: list[str], seeds: int | None = None,
+              commits: dict[str, list[str]] | None = None) -> str:
+    """The report: a summary line per experiment, then each experiment's section; ``commits``
+    ({commit: steps}) says which code ran the steps."""
     command = f"dmptools reproduce --scale {scale}" + (f" --seeds {seeds}" if seeds else "")
     lines = [f"# dmptools reproduction ({scale} scale)", "",
              f"`{command}`; each table puts this run beside the dissertation's numbers. An ordering holds where "
              "a test across its replicates (training seeds; test items of one run, paired where they are the same; "
              "source images for copies of one image) gives p < 0.05; in the right order without that it is a "
-             "tendency.", "", "| experiment | the dissertation's claim | result |", "|---|---|---|"]
+             "tendency.", *(["", _provenance(commits)] if commits else []), "",
+             "| experiment | the dissertation's claim | result |", "|---|---|---|"]
     lines += [f"| [{EXPERIMENTS[n].title}](#{n}) | {s.claim} | {_verdict(s)} |" for n, s in sections.items()]
     if skipped:
         lines += ["", "Skipped: " + "; ".join(skipped) + "."]

@@ -1,10 +1,11 @@
 """Runs a plan of steps: finished steps are reused, the rest run in worker processes.
 
 Every step works in ``OUT/steps/<name>/``. It counts as finished when that folder holds
-``step.json`` with the step's key, a hash of its kind, its configuration and the keys of the steps
-it reads from, written atomically after the work. Anything else found there (a step killed half
-way, a step of another configuration) is removed and redone, so a killed reproduction loses the
-steps in progress and nothing else.
+``step.json`` with the step's key, a hash of its kind (and the kind's version, ``steps.VERSIONS``,
+where its code changed its results), its configuration and the keys of the steps it reads from,
+written atomically after the work, with the git commit of the code that ran it. Anything else
+found there (a step killed half way, a step of another configuration) is removed and redone, so a
+killed reproduction loses the steps in progress and nothing else.
 """
 
 from __future__ import annotations
@@ -86,10 +87,44 @@ def order(steps: list[Step]) -> list[Step]:
 
 def keys(steps: list[Step]) -> dict[str, str]:
     """A key per step that changes whenever it or anything it reads from changes."""
+    from dmptools.experiments.steps import VERSIONS
+
     out: dict[str, str] = {}
     for s in order(steps):
-        blob = json.dumps({"kind": s.kind, "config": s.config, "deps": {d: out[d] for d in s.deps}}, sort_keys=True)
-        out[s.name] = hashlib.sha256(blob.encode()).hexdigest()[:16]
+        what = {"kind": s.kind, "config": s.config, "deps": {d: out[d] for d in s.deps}}
+        if s.kind in VERSIONS:
+            what["version"] = VERSIONS[s.kind]
+        out[s.name] = hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
+    return out
+
+
+def code_commit() -> str | None:
+    """The git commit of the code running, where it runs from a checkout (None elsewhere). A
+    checkout with uncommitted changes gives its commit with "+changes"."""
+    import subprocess
+
+    here = Path(__file__).parent
+    try:
+        r = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10)
+        if r.returncode != 0 or not r.stdout.strip():
+            return None
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "."], cwd=here.parent,
+                               capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return r.stdout.strip() + ("+changes" if dirty.returncode == 0 and dirty.stdout.strip() else "")
+
+
+def step_commits(root: str | os.PathLike, names: list[str]) -> dict[str, list[str]]:
+    """{commit: the finished steps it ran}, from the steps' markers ("unknown" where a marker
+    records none: written before markers kept it, or outside a checkout)."""
+    out: dict[str, list[str]] = {}
+    for n in dict.fromkeys(names):
+        try:
+            commit = json.loads((Path(root) / "steps" / n / MARKER).read_text()).get("commit")
+        except (OSError, ValueError, AttributeError):
+            continue
+        out.setdefault(commit or "unknown", []).append(n)
     return out
 
 
@@ -187,6 +222,7 @@ def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads:
         return results
     failed: dict[str, str] = {}
     running: dict[Future, Step] = {}
+    commit = code_commit()
     workers = max(1, min(jobs, len(todo)))
     pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
                                initializer=_worker_init, initargs=(threads,))
@@ -225,7 +261,8 @@ def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads:
                     continue
                 with atomic_file(base / s.name / MARKER) as fh:
                     fh.write(json.dumps({"key": key[s.name], "kind": s.kind, "config": s.config, "result": result,
-                                         "result_sha256": result_digest(result), "seconds": round(seconds, 1)},
+                                         "result_sha256": result_digest(result), "seconds": round(seconds, 1),
+                                         "commit": commit},
                                         indent=2).encode())
                 results[s.name] = result
                 emit("done", s, seconds=seconds)

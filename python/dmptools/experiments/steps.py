@@ -127,6 +127,13 @@ def throwing_augment(cfg: dict, out: Path) -> dict:
     return {"summary": augmentation_experiment(cfg["data"], cfg["latent"], out, _settings(Augment, cfg), jobs=1)}
 
 
+# A step's key hashes its configuration, not its code: a kind whose results change with the same
+# configuration gets a higher version here, so that its finished steps are redone, not reused.
+# Kinds at version 1 are left out (their keys stay those they always had).
+VERSIONS: dict[str, int] = {
+    "throwing-rl": 2,  # 5614b29: a rollout that lost the ball scores the 10 m penalty, never a hit
+}
+
 KINDS: dict[str, Callable[[dict, Path], dict]] = {
     "digits": digits, "amnist": amnist, "judge": judge, "classifier-transfer": classifier_transfer,
     "train": train, "evaluate": evaluate,
