@@ -14,7 +14,7 @@ import argparse
 import math
 from concurrent.futures import ProcessPoolExecutor
 
-from dmptools.throwing.dataset import RELEASES
+from dmptools.throwing.throws import RELEASES
 
 
 def _one(args: tuple[float, str]) -> tuple[float, int, dict, dict]:

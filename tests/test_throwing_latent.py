@@ -145,7 +145,7 @@ def test_gpr_command(throws, tmp_path):
     table = doc["table_3_2"]
     assert set(table) == {"dmp", "ae-tanh", "pca"} and all(v["n_test"] == 49 for v in table.values())
     assert doc["models"] == ["dissertation", "shared", "per-output"] and doc["by_model"]["dissertation"] == table
-    assert doc["restarts"] == 2
+    assert doc["restarts"] == 2 and doc["release"] == "continued"
     assert set(doc["by_model"]["shared"]) == set(table) and doc["by_model"]["shared"] != table
     assert (tmp_path / "gpr" / "gpr.png").stat().st_size > 0
     rows = (tmp_path / "gpr" / "gpr.csv").read_text().splitlines()

@@ -203,7 +203,8 @@ def test_the_chapter_3_settings_refuse_counts_no_experiment_needs():
                         (lambda: Augment(additions=10**6), "Augment.additions"),
                         (lambda: Latent(epochs=True), "Latent.epochs"),
                         (lambda: GPR(n_train=5, n_test=5), "below n_train"),
-                        (lambda: GPR(restarts=0), "GPR.restarts must be a whole number from 1")):
+                        (lambda: GPR(restarts=0), "GPR.restarts must be a whole number from 1"),
+                        (lambda: GPR(release="sideways"), "GPR.release must be one of continued, best")):
         with pytest.raises(ValueError, match=match):
             make()
     assert Augment(additions=3).additions == 3

@@ -60,12 +60,15 @@ def gpr(
                                      help="GP model, repeatable (the first is Table 3.2's): dissertation (one GP "
                                      "per parameter, additive kernel 3.13), shared (one GP, product RBF) or "
                                      "per-output (one GP per parameter, product RBF)."),
+    release: str = typer.Option(GPR.release, "--release", help="The training grid's releases: continued (one "
+                                "branch of solutions, smooth in the target) or best (each target's best minimum)."),
 ) -> None:
     """GPR from target to parameters in the DMP, AE and PCA spaces; Table 3.2 and Fig. 3.13."""
     from dmptools.experiments.throwing import GP_MODEL_NAMES, GPR_NAMES, gpr_table, gpr_table_experiment
 
     with _errors_as_messages():
-        result = gpr_table_experiment(latent, out, GPR(seed=seed, models=tuple(models), restarts=restarts),
+        result = gpr_table_experiment(latent, out, GPR(seed=seed, models=tuple(models), restarts=restarts,
+                                                                  release=release),
                                       progress=lambda k: typer.echo(f"done: {GPR_NAMES[k]}"))
     _show([line for m, t in result["by_model"].items() for line in (f"GP model: {GP_MODEL_NAMES[m]}", *gpr_table(t))],
           out)

@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 from dmptools.limits import check_count
 from dmptools.throwing import GP_MODELS
 from dmptools.throwing.sim import HOLDERS
-from dmptools.throwing.throws import GRID, THROW_DT
+from dmptools.throwing.throws import GRID, RELEASES, THROW_DT
 
 SIZES = (60, 80, 120, 200, 360, 680)  # the input sizes of Tables 2.4 / 2.5
 
@@ -128,9 +128,12 @@ class GPR:
     # GP models (throwing.GP_MODELS); the first is checked, the others part its two choices
     models: tuple[str, ...] = ("dissertation", "shared", "per-output")
     restarts: int = 10  # random restarts of each GP's optimiser: with 2 the fit depended on the seed
+    release: str = "continued"  # the training grid's releases: one branch (smooth in the target) or each one's best
 
     def __post_init__(self):
         _counts(self, n_train=100, n_test=100, restarts=1000)
+        if self.release not in RELEASES:
+            raise ValueError(f"GPR.release must be one of {', '.join(RELEASES)}, got {self.release!r}")
         object.__setattr__(self, "models", tuple(self.models))  # a list when read back from a step's JSON
         _models(self, self.models)
         if self.n_test > self.n_train - 1:

@@ -109,13 +109,15 @@ def gpr_table_experiment(latent_dir: str | os.PathLike, out: str | os.PathLike, 
     with output_dir(out, files=("gpr.json", "gpr.md", "gpr.csv", "gpr.png")) as out:
         spaces = load_latent_spaces(latent_dir)
         res = gpr_experiment({"ae-tanh": spaces["ae-tanh"], "pca": spaces["pca"]}, seed=seed, progress=progress,
-                             n_train=n_train, n_test=n_test, models=models, restarts=config.restarts)
+                             n_train=n_train, n_test=n_test, models=models, restarts=config.restarts,
+                             release=config.release)
         tables = {m: {k: {"mean_m": float(v["errors"].mean()), "std_m": float(v["errors"].std(ddof=1)),
                           "n_test": int(len(v["errors"])), "n_train": v["n_train"], "kernel": v["kernel"],
                           "published": TABLE_3_2[k]} for k, v in r.items()} for m, r in res.items()}
         table = tables[models[0]]
         write_atomic(out / "gpr.json", json.dumps({"latent": str(Path(latent_dir).resolve()), "seed": seed,
                                                    "restarts": config.restarts, "models": list(models),
+                                                   "release": config.release,
                                                    "table_3_2": table,
                                                    "by_model": tables}, indent=2) + "\n")
         lines = ["# GPR throwing errors (Table 3.2)", "",

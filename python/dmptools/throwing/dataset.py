@@ -37,7 +37,7 @@ from dmptools.splits import assign_splits
 from dmptools.primitives import DMP
 from dmptools.throwing.arm import Arm
 from dmptools.throwing.optimal_release import neighbour_changes
-from dmptools.throwing.throws import GRID, THROW_DT, generate_throws, grid_shape, target_grid
+from dmptools.throwing.throws import GRID, RELEASES, THROW_DT, generate_throws, grid_shape, target_grid
 
 FORMAT = "dmptools-throwing"
 VERSION = 1
@@ -149,9 +149,6 @@ def smoothness(throws, shape: tuple[int, int]) -> dict:
     c = neighbour_changes(x, shape, keep)
     return {"largest_jump_rad": float(c.max(initial=0.0)), "median_change_rad": float(np.median(c)) if len(c) else 0.0,
             "pairs_over_0.2_rad": int((c > 0.2).sum()), "pairs": len(c)}
-
-
-RELEASES = ("continued", "best")
 
 
 def generate_dataset(arm: Arm | None = None, per_metre: int = GRID["per_metre"], dt: float = THROW_DT,

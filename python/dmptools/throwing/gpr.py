@@ -37,7 +37,7 @@ from dmptools.throwing import GP_MODELS
 from dmptools.throwing.arm import Arm
 from dmptools.throwing.dataset import throw_spec
 from dmptools.throwing.sim import ThrowSimulator
-from dmptools.throwing.throws import generate_throws
+from dmptools.throwing.throws import RELEASES, generate_throws
 
 TRAIN_BOX = ((1.5, 3.0), (0.0, 1.5))
 
@@ -141,17 +141,20 @@ def fit_gpr(queries: np.ndarray, theta: np.ndarray, seed: int = 0, restarts: int
 
 def gpr_experiment(spaces: dict, arm: Arm | None = None, seed: int = 0, progress=None,
                    *, n_train: int, n_test: int, models: tuple[str, ...] = ("dissertation",),
-                   restarts: int = 10) -> dict:
+                   restarts: int = 10, release: str = "continued") -> dict:
     """Throwing errors (m) on the test grid for GPR in the DMP space and in each latent space of
     ``spaces`` ({name: LatentSpace}), for each GP model of ``models`` (fitted to the same training
-    throws). Returns {model: {space: {"errors": (49,), "test": (49, 2), ...}}}."""
+    throws, whose releases follow one branch over the grid, ``release="continued"``, or are each
+    target's best minimum, "best"). Returns {model: {space: {"errors": (49,), "test": (49, 2), ...}}}."""
     for m in models:
         if m not in GP_MODELS:
             raise ValueError(f"unknown GP model {m!r}: choose from {', '.join(GP_MODELS)}")
     arm = arm or Arm()
     spec = throw_spec()
     train_targets, test_targets = grids(n_train, n_test)
-    throws = generate_throws(arm, train_targets, shape=(n_train, n_train))  # one branch of releases
+    if release not in RELEASES:
+        raise ValueError(f"release must be one of {', '.join(RELEASES)}, got {release!r}")
+    throws = generate_throws(arm, train_targets, shape=(n_train, n_train) if release == "continued" else None)
     if len(throws.targets) < 10:
         raise ValueError(f"only {len(throws.targets)} of the training targets can be thrown at")
     params = spec.fit(throws.trajectories)

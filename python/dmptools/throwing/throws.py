@@ -19,6 +19,7 @@ from dmptools.throwing.trajectory import throw_polynomial, throw_timing
 
 THROW_BYTES = 16 << 10  # about what one throw takes while the dataset is made (trajectory, fit, rollout)
 GRID = {"distance": (1.5, 4.5), "height": (0.0, 2.0), "per_metre": 48}  # 3.4.1
+RELEASES = ("continued", "best")  # one branch of release solutions over a grid of targets, or each target's best
 THROW_DT = 0.004  # s: the throws' sampling and their DMPs' Euler step (the DMP fit error falls linearly with it)
 
 
