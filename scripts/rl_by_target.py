@@ -6,7 +6,8 @@ Per space and target: sessions that hit (a miss under 2 cm, as ``rl_run`` counts
 rollouts to the first hit (a session without a hit counts as ``--max-rollouts``, RL's maximum). With
 ``--data``, how far each target lies from the nearest throw of the dataset: a target far from every
 executable throw cannot be hit in any space. With several runs, the orderings over the targets that
-some session hit, tested across the runs (paired t on the runs' means, as the report tests seeds).
+some session hit, tested across the runs (paired t on the runs' means, as the report tests seeds),
+and AE against PCA at each target alone.
 """
 
 from __future__ import annotations
@@ -65,6 +66,12 @@ def main() -> None:
         for x, y in (("ae-tanh", "dmp"), ("pca", "dmp"), ("ae-tanh", "pca")):
             t, p = stats.ttest_rel(means[x], means[y])
             print(f"  {RL_NAMES[x]} vs {RL_NAMES[y]}: paired t({len(runs) - 1}) = {t:.2f}, p = {p:.2g}")
+        print("\nper target, the runs' means, AE vs PCA")
+        for t in reachable:
+            ae, pca = ([cost(r[(s, t)]) for r in runs] for s in ("ae-tanh", "pca"))
+            res = stats.ttest_rel(ae, pca)
+            print(f"  {t}: AE {np.mean(ae):.1f} ± {np.std(ae, ddof=1):.1f}, PCA {np.mean(pca):.1f} ± "
+                  f"{np.std(pca, ddof=1):.1f}; paired t({len(runs) - 1}) = {res.statistic:.2f}, p = {res.pvalue:.2g}")
 
 
 if __name__ == "__main__":

@@ -77,13 +77,15 @@ def test_splice_puts_a_newer_runs_experiment_into_the_report(tmp_path):
     section = sections(report)["fig-3.10"]
     text = "\n".join(section)
     as_text = "*(figure RL: steps/throwing-rl/rl.png in the run's folder, results/reduced)*"
-    newer = report.replace(text, text.replace("): held.", "): **did not hold**.").replace(
+    current = summary_results(report)["fig-3.10"]
+    other = "held" if current != "held" else "**did not hold**"
+    newer = report.replace(text, text.replace(f"): {current}.", f"): {other}.").replace(
         as_text, "![RL](steps/throwing-rl/rl.png)"))
-    newer = newer.replace("| AE < PCA < DMP (fewest rollouts) | held |", "| AE < PCA < DMP (fewest rollouts) | "
-                          "**did not hold** |")
+    row = next(x for x in report.splitlines() if x.startswith("| [Fig. 3.10"))
+    newer = newer.replace(row, row.replace(f"| {current} |", f"| {other} |"))
     (new / "report.md").write_text(newer, encoding="utf-8")
     changed = json.loads(json.dumps(meta))
-    changed["experiments"]["fig-3.10"]["held"] = False
+    changed["experiments"]["fig-3.10"]["held"] = other == "held"
     changed["step_seconds"] = {"throwing-rl": 1.0}
     changed["commit"] = "abc"
     (new / "report.json").write_text(json.dumps(changed), encoding="utf-8")
@@ -91,11 +93,11 @@ def test_splice_puts_a_newer_runs_experiment_into_the_report(tmp_path):
         splice(base, new, ["fig-3.11"])
     js = splice(base, new, ["fig-3.10"])
     out = (base / "report.md").read_text(encoding="utf-8")
-    assert summary_results(out)["fig-3.10"] == "**did not hold**" and out != report
+    assert summary_results(out)["fig-3.10"] == other and out != report
     assert as_text in out and "![" not in out
     assert {k: v for k, v in sections(out).items() if k != "fig-3.10"} == \
         {k: v for k, v in sections(report).items() if k != "fig-3.10"}
-    assert js["experiments"]["fig-3.10"]["held"] is False and js["step_seconds"]["throwing-rl"] == 1.0
-    assert js["spliced"] == [{"experiments": ["fig-3.10"], "commit": "abc"}]
+    assert js["experiments"]["fig-3.10"]["held"] is (other == "held") and js["step_seconds"]["throwing-rl"] == 1.0
+    assert js["spliced"] == [*meta.get("spliced", []), {"experiments": ["fig-3.10"], "commit": "abc"}]
     assert json.loads((base / "report.json").read_text(encoding="utf-8")) == js
 

@@ -154,8 +154,8 @@ class RL:
     sigma_dmp: float = 0.1
     sigma_pca: float = 0.3
     sigma_ae: float = 0.8
-    # (distance, height) of each target, m, like the red crosses of Fig. 3.4, each within 1.3 cm of a
-    # dataset throw (the executable region ends at 1.26 m height at 3.5 m; docs/throwing.md)
+    # (distance, height) of each target, m, like the red crosses of Fig. 3.4, each within 1.5 cm of a
+    # dataset throw (scripts/rl_by_target.py --data; the earlier (3.5, 1.5) m was 18.7 cm from every one)
     targets: tuple[tuple[float, float], ...] = ((2.0, 0.5), (3.0, 1.0), (3.5, 1.0))
 
     def __post_init__(self):
