@@ -4,7 +4,8 @@
 - published.py: the dissertation's numbers; verdicts.py: the checks of its claims;
 - chapter2.py, realwriting.py, chapter3.py: each experiment's steps, cells, checks and report;
 - throwing.py: chapter 3's experiments as functions writing a folder (``dmptools throw-rl``);
-- steps.py: the kinds of step, runner.py: the runner that reuses finished steps.
+- steps.py: the kinds of step, runner.py: the runner that reuses finished steps;
+- digest.py: a report's digest for docs/results.md, and the splice of a newer run into a report.
 
 ``reproduce(out, scale, only)`` collects the steps of the chosen experiments, runs those not yet
 finished under ``out/steps`` and writes ``out/report.md`` (and report.json) with each experiment's
