@@ -74,7 +74,7 @@ def test_the_test_scale_runs_end_to_end_and_its_tables_parse(finished):
     started = [s.name for k, s, _ in events if k == "start"]
     assert len(started) == len(set(started)) == n_steps  # shared steps (datasets, runs) run once
     # which code ran the steps: every marker records it, the report counts them and says so
-    assert sum(report["step_commits"].values()) == n_steps
+    assert sorted(n for steps in report["step_commits"].values() for n in steps) == sorted(set(started))
     assert ("Every step ran at commit" in md) == (len(report["step_commits"]) == 1)
 
 

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from dmptools.experiments.digest import BEGIN, END, digest, digest_in, sections, splice, summary_results
+from dmptools.experiments.digest import (BEGIN, END, digest, digest_in, figures_as_text, sections, splice,
+                                         summary_results)
 from dmptools.experiments.reproduction import verdict
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
@@ -66,38 +67,49 @@ def test_a_changed_report_no_longer_matches(tmp_path):
         digest_in("# a page without one", REPORT)
 
 
-def test_splice_puts_a_newer_runs_experiment_into_the_report(tmp_path):
-    """A newer run's Fig. 3.10 replaces the report's: section, summary row, verdict and step
-    times; the other experiments stay as they were, and an unknown experiment is refused."""
-    report, meta = _report(), json.loads((DOCS / "reduced" / "report.json").read_text(encoding="utf-8"))
-    base, new = tmp_path / "base", tmp_path / "new"
-    base.mkdir(), new.mkdir()
-    (base / "report.md").write_text(report, encoding="utf-8")
-    (base / "report.json").write_text(json.dumps(meta), encoding="utf-8")
-    section = sections(report)["fig-3.10"]
-    text = "\n".join(section)
-    as_text = "*(figure RL: steps/throwing-rl/rl.png in the run's folder, results/reduced)*"
-    current = summary_results(report)["fig-3.10"]
-    other = "held" if current != "held" else "**did not hold**"
-    newer = report.replace(text, text.replace(f"): {current}.", f"): {other}.").replace(
-        as_text, "![RL](steps/throwing-rl/rl.png)"))
-    row = next(x for x in report.splitlines() if x.startswith("| [Fig. 3.10"))
-    newer = newer.replace(row, row.replace(f"| {current} |", f"| {other} |"))
-    (new / "report.md").write_text(newer, encoding="utf-8")
-    changed = json.loads(json.dumps(meta))
-    changed["experiments"]["fig-3.10"]["held"] = other == "held"
-    changed["step_seconds"] = {"throwing-rl": 1.0}
-    changed["commit"] = "abc"
-    (new / "report.json").write_text(json.dumps(changed), encoding="utf-8")
-    with pytest.raises(ValueError, match="'fig-3.11' is not in both reports"):
-        splice(base, new, ["fig-3.11"])
-    js = splice(base, new, ["fig-3.10"])
-    out = (base / "report.md").read_text(encoding="utf-8")
-    assert summary_results(out)["fig-3.10"] == other and out != report
-    assert as_text in out and "![" not in out
-    assert {k: v for k, v in sections(out).items() if k != "fig-3.10"} == \
-        {k: v for k, v in sections(report).items() if k != "fig-3.10"}
-    assert js["experiments"]["fig-3.10"]["held"] is (other == "held") and js["step_seconds"]["throwing-rl"] == 1.0
-    assert js["spliced"] == [*meta.get("spliced", []), {"experiments": ["fig-3.10"], "commit": "abc"}]
-    assert json.loads((base / "report.json").read_text(encoding="utf-8")) == js
+def _folder(path: Path, md: str, meta: dict) -> Path:
+    path.mkdir()
+    (path / "report.md").write_text(md, encoding="utf-8")
+    (path / "report.json").write_text(json.dumps(meta), encoding="utf-8")
+    return path
 
+
+@pytest.mark.parametrize("name", ["fig-3.10", "table-2.2"])  # the report's last section, and one between
+def test_splice_puts_a_newer_runs_experiment_into_the_report(tmp_path, name):
+    """A newer run's experiment replaces the report's: section, summary row, verdict, step times
+    and the steps' commits; the other experiments stay as they were. Refused: an experiment not
+    in both, one that leaves some of the newer report's out, and other seeds."""
+    report, meta = _report(), json.loads((DOCS / "reduced" / "report.json").read_text(encoding="utf-8"))
+    meta["step_commits"] = {"old": list(meta["step_seconds"])}
+    section = sections(report)[name]
+    text = "\n".join(section)
+    current = summary_results(report)[name]
+    other = "held" if current != "held" else "**did not hold**"
+    as_text = next(x for x in section if x.startswith("*(figure "))
+    label, path = as_text[len("*(figure "):].split(" in the run's folder")[0].split(": ", 1)
+    newer = report.replace(text, text.replace(f"): {current}.", f"): {other}.").replace(
+        as_text, f"![{label}]({path})"))
+    row = next(x for x in report.splitlines() if x.startswith("| [") and f"](#{name})" in x)
+    newer = newer.replace(row, row.replace(f"| {current} |", f"| {other} |"))
+    changed = {**json.loads(json.dumps(meta)), "experiments": {name: {**meta["experiments"][name],
+                                                                      "held": other == "held"}},
+               "step_seconds": {"step-x": 1.0}, "step_commits": {"abc": ["step-x"]}, "commit": "abc"}
+    base = _folder(tmp_path / "base", report, meta)
+    new = _folder(tmp_path / "new", newer, changed)
+    with pytest.raises(ValueError, match="'fig-3.11' is not in both reports|splice every experiment"):
+        splice(base, new, ["fig-3.11"])
+    seeds = _folder(tmp_path / "seeds", newer, {**changed, "seeds_per_cell": {}})
+    with pytest.raises(ValueError, match="different seeds"):
+        splice(base, seeds, [name])
+    js = splice(base, new, [name])
+    out = (base / "report.md").read_text(encoding="utf-8")
+    assert summary_results(out)[name] == other and out != report
+    assert out.endswith("\n\nThe compute time of every step is in report.json.\n")
+    assert sections(out)[name] == sections(figures_as_text(newer, "results/reduced"))[name]
+    assert as_text in out
+    assert {k: v for k, v in sections(out).items() if k != name} == \
+        {k: v for k, v in sections(report).items() if k != name}
+    assert js["experiments"][name]["held"] is (other == "held") and js["step_seconds"]["step-x"] == 1.0
+    assert js["step_commits"] == {"old": list(meta["step_seconds"]), "abc": ["step-x"]}
+    assert js["spliced"] == [*meta.get("spliced", []), {"experiments": [name], "report_commit": "abc"}]
+    assert json.loads((base / "report.json").read_text(encoding="utf-8")) == js

@@ -200,6 +200,8 @@ def test_the_chapter_3_settings_refuse_counts_no_experiment_needs():
                         (lambda: RL(targets=((3.0, 1.0), (3.0, 1.0))), "RL.targets"),
                         (lambda: RL(targets=((-1.0, 1.0),)), "RL.targets"),
                         (lambda: RL(targets=(3.0, 1.0)), "RL.targets"),
+                        (lambda: RL(targets=["12"]), "RL.targets"),
+                        (lambda: RL(targets=((True, 1.0),)), "RL.targets"),
                         (lambda: Augment(additions=10**6), "Augment.additions"),
                         (lambda: Latent(epochs=True), "Latent.epochs"),
                         (lambda: GPR(n_train=5, n_test=5), "below n_train"),

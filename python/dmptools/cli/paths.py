@@ -20,8 +20,6 @@ def out_path(text: str) -> Path:
 def point(text: str) -> tuple[float, float]:
     """The ``parser`` of a ``D,H`` option (a target's distance and height, m); the values are
     checked by the settings that take them."""
-    if isinstance(text, tuple):  # a default
-        return text
     parts = text.split(",")
     try:
         if len(parts) != 2:

@@ -252,8 +252,9 @@ def fig_3_10_report(res: dict, sc: Scale, ctx: dict) -> Section:
     shown = _shown(runs, "rollouts_to_first_hit_mean", "std")
     if len(runs) > 1:
         shown = {k: {**x, **_pooled_hits([r[k] for r in runs])} for k, x in shown.items()}
-    lines = [f"3 targets x {sc.rl.runs} sessions per space, at most {sc.rl.max_rollouts} rollouts each; a session "
-             "without a hit counts as the maximum (censored), the same for every space. Holder "
+    lines = [f"{len(sc.rl.targets)} targets x {sc.rl.runs} sessions per space, at most {sc.rl.max_rollouts} "
+             "rollouts each; a session without a hit counts as the maximum (censored), the same for every space. "
+             "Holder "
              f"{sc.rl.holder!r}; exploration noise {', '.join(f'{RL_NAMES[k]} {v:g}' for k, v in sc.rl.sigmas.items())}"
              " times the space's spread. " + _seeds_text(sc) + (" Sessions that hit: over all seeds' sessions, with "
              "the 95 % Clopper-Pearson interval; rollouts that lost the ball: the mean of the seeds' shares."

@@ -161,6 +161,9 @@ class RL:
     def __post_init__(self):
         _counts(self, runs=10_000, max_rollouts=100_000)
         try:  # a step's JSON configuration gives lists
+            if isinstance(self.targets, str) or any(isinstance(t, str) or isinstance(x, (str, bool))
+                                                    for t in self.targets for x in t):
+                raise TypeError
             targets = tuple((float(d), float(h)) for d, h in self.targets)
         except (TypeError, ValueError):
             targets = ()

@@ -28,6 +28,18 @@ END = "<!-- end of the digest -->"
 _ANCHOR = re.compile(r'^<a id="([^"]+)"></a>$')
 
 
+def provenance(commits: dict[str, list[str]]) -> str:
+    """The report's line on which code ran the steps ({commit: steps}): one commit, or several (a
+    report of mixed code says so)."""
+    if len(commits) == 1:
+        return f"Every step ran at commit {next(iter(commits))}."
+    return (f"**The steps ran at {len(commits)} commits**: "
+            + "; ".join(f"{c} ({len(n)} steps)" for c, n in commits.items()) + ".")
+
+
+_PROVENANCE = re.compile(r"^(Every step ran at commit .*|\*\*The steps ran at \d+ commits\*\*: .*)$", re.M)
+
+
 def sections(report: str) -> dict[str, list[str]]:
     """The report's experiments, by anchor: each section's lines, its heading first."""
     out: dict[str, list[str]] = {}
@@ -57,8 +69,8 @@ def summary_results(report: str) -> dict[str, str]:
 
 def _tables(lines: list[str]) -> list[str]:
     """The tables of one section that are results of the run: a table after a line "Dissertation:"
-    (the publication's own) or whose header is a check's ("| claim | outcome |") is left out; a
-    bold caption just before a table is kept with it."""
+    (the publication's own) or whose header is a check's ("| claim | outcome |") is left out; the
+    caption just before a table (a bold line, or a line ending in ":") is kept with it."""
     out: list[str] = []
     i = 0
     while i < len(lines):
@@ -71,7 +83,7 @@ def _tables(lines: list[str]) -> list[str]:
         before = [x for x in lines[:i] if x.strip()]
         caption = before[-1] if before else ""
         if caption != "Dissertation:" and not lines[i].startswith("| claim | outcome |"):
-            if caption.startswith("**") and caption.endswith("**"):
+            if (caption.startswith("**") and caption.endswith("**")) or caption.endswith(":"):
                 out += [caption, ""]
             out += [*lines[i:j], ""]
         i = j
@@ -82,7 +94,9 @@ def digest(report: str, link: str) -> str:
     """The digest of ``report`` (a report.md's text), its links pointing at ``link``."""
     parts = sections(report)
     head = report.splitlines()
-    start = next(i for i, x in enumerate(head) if x.startswith("| experiment |"))
+    start = next((i for i, x in enumerate(head) if x.startswith("| experiment |")), None)
+    if start is None:
+        raise ValueError("the report has no summary table")
     end = next(i for i in range(start, len(head)) if not head[i].startswith("|"))
     lines = [re.sub(r"\]\(#", f"]({link}#", x) for x in head[start:end]] + [""]
     for name, body in parts.items():
@@ -97,7 +111,7 @@ def digest(report: str, link: str) -> str:
 def digest_in(doc: str, path: str) -> str:
     """The digest that ``doc`` (a docs page's text) holds between the markers for ``path``."""
     begin = next((x for x in doc.splitlines() if x.startswith(f"<!-- the digest of {path}:")), None)
-    if begin is None or END not in doc:
+    if begin is None or END not in doc.split(begin, 1)[1]:
         raise ValueError(f"no digest of {path} between its markers")
     return doc.split(begin + "\n", 1)[1].split(END, 1)[0]
 
@@ -128,17 +142,26 @@ def figures_as_text(report: str, run: str) -> str:
 
 def splice(base: str | Path, new: str | Path, names: list[str], run: str = "results/reduced") -> dict:
     """Replaces the experiments ``names`` of the report in folder ``base`` (report.md, report.json)
-    by those of the report in folder ``new``: their sections (figures as text naming ``run``, see
-    :func:`figures_as_text`), summary rows, verdicts and step times; report.json records the splice
-    (the experiments and the newer run's commit). Both files are checked before either is written."""
+    by those of the report in folder ``new``, which must be every experiment of the newer report
+    (so that its step times and commits are theirs): their sections (figures as text naming
+    ``run``, see :func:`figures_as_text`), summary rows, verdicts, step times and, where both
+    reports record them, the steps' commits and the report's line on them; report.json records
+    the splice (the experiments and the commit that wrote the newer report). Both reports must be
+    of one scale and one set of seeds; both files are checked before either is written."""
     base, new = Path(base), Path(new)
     md, js = _read(base)
     new_md, new_js = _read(new)
     new_md = figures_as_text(new_md, run)
     if not names:
         raise ValueError("name at least one experiment to splice")
+    if set(names) != set(new_js["experiments"]):
+        raise ValueError(f"splice every experiment of the newer report ({', '.join(new_js['experiments'])}), "
+                         f"not {', '.join(names)}: its step times are theirs")
     if js["scale"] != new_js["scale"]:
         raise ValueError(f"the reports are of different scales: {js['scale']} and {new_js['scale']}")
+    for key in ("seeds", "seeds_per_cell"):
+        if js.get(key) != new_js.get(key):
+            raise ValueError(f"the reports ran different seeds ({key}: {js.get(key)} and {new_js.get(key)})")
     for name in names:
         if name not in js["experiments"] or name not in new_js["experiments"]:
             raise ValueError(f"{name!r} is not in both reports")
@@ -153,7 +176,17 @@ def splice(base: str | Path, new: str | Path, names: list[str], run: str = "resu
         js["experiments"][name] = new_js["experiments"][name]
     js["step_seconds"].update(new_js["step_seconds"])
     js["compute_hours"] = round(sum(js["step_seconds"].values()) / 3600, 2)
-    js.setdefault("spliced", []).append({"experiments": names, "commit": new_js.get("commit")})
+    if isinstance(js.get("step_commits"), dict) and isinstance(new_js.get("step_commits"), dict):
+        redone = {n for steps in new_js["step_commits"].values() for n in steps}
+        commits = {c: [n for n in steps if n not in redone] for c, steps in js["step_commits"].items()}
+        for c, steps in new_js["step_commits"].items():
+            commits.setdefault(c, []).extend(steps)
+        js["step_commits"] = {c: steps for c, steps in commits.items() if steps}
+        md = _PROVENANCE.sub(lambda _: provenance(js["step_commits"]), md, count=1)
+    else:
+        js.pop("step_commits", None)  # not known for every step any more
+        md = _PROVENANCE.sub("The steps ran at several commits (report.json, `spliced`).", md, count=1)
+    js.setdefault("spliced", []).append({"experiments": names, "report_commit": new_js.get("commit")})
     sections(md)  # still a report
     write_atomic(base / "report.md", md)
     write_atomic(base / "report.json", json.dumps(js, indent=2) + "\n")

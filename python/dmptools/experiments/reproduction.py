@@ -12,8 +12,10 @@ from pathlib import Path
 
 from dmptools.experiments import chapter2, chapter3, realwriting
 from dmptools.experiments.configs import SCALES, Scale
+from dmptools.experiments.digest import provenance
 from dmptools.experiments.runner import ReproduceError, Step, code_commit, run_plan, step_commits, step_seconds
 from dmptools.experiments.sections import Experiment, Section
+from dmptools.experiments.verdicts import HELD, NOTHING
 from dmptools.fileio import folder_lock, output_dir, write_atomic
 from dmptools.parallel import check_parallel
 
@@ -119,7 +121,7 @@ def reproduce(out: str | os.PathLike, scale: str = "demo", only: Sequence[str] =
                            for n, s in sections.items()}
             summary = {"scale": scale, "seeds": seeds, "commit": code_commit(), "seeds_per_cell": _seeds_per_cell(sc),
                        "experiments": experiments, "skipped": skipped, "step_seconds": seconds,
-                       "step_commits": {c: len(n) for c, n in commits.items()},
+                       "step_commits": commits,
                        "compute_hours": round(sum(seconds.values()) / 3600, 2),
                        "wall_seconds_this_call": round(time.time() - t0, 1)}
             write_atomic(out / "report.json", json.dumps(summary, indent=2) + "\n")
@@ -132,9 +134,9 @@ def verdict(held: bool | None, outcomes: Sequence[str]) -> str:
     if held is None:
         return "nothing to check"
     if not outcomes:
-        return "held" if held else "**did not hold**"
-    judged = [o for o in outcomes if o != "nothing to compare"]
-    return "held" if held else f"**{sum(o == 'held' for o in judged)} of {len(judged)} checks held**"
+        return HELD if held else "**did not hold**"
+    judged = [o for o in outcomes if o != NOTHING]
+    return HELD if held else f"**{sum(o == HELD for o in judged)} of {len(judged)} checks held**"
 
 
 def _verdict(s: Section) -> str:
@@ -153,14 +155,6 @@ def _plain(check: dict) -> dict:
     return {k: (None if isinstance(v, float) and v != v else v) for k, v in check.items()}
 
 
-def _provenance(commits: dict[str, list[str]]) -> str:
-    """Which code ran the steps: one commit, or several (a report of mixed code says so)."""
-    if len(commits) == 1:
-        return f"Every step ran at commit {next(iter(commits))}."
-    return (f"**The steps ran at {len(commits)} commits**: " + "; ".join(f"{c} ({len(n)} steps)" for c, n in
-                                                                         commits.items()) + ".")
-
-
 def report_md(scale: str, sections: dict[str, Section], skipped: list[str], seeds: int | None = None,
               commits: dict[str, list[str]] | None = None) -> str:
     """The report: a summary line per experiment, then each experiment's section; ``commits``
@@ -170,7 +164,7 @@ def report_md(scale: str, sections: dict[str, Section], skipped: list[str], seed
              f"`{command}`; each table puts this run beside the dissertation's numbers. An ordering holds where "
              "a test across its replicates (training seeds; test items of one run, paired where they are the same; "
              "source images for copies of one image) gives p < 0.05; in the right order without that it is a "
-             "tendency.", *(["", _provenance(commits)] if commits else []), "",
+             "tendency.", *(["", provenance(commits)] if commits else []), "",
              "| experiment | the dissertation's claim | result |", "|---|---|---|"]
     lines += [f"| [{EXPERIMENTS[n].title}](#{n}) | {s.claim} | {_verdict(s)} |" for n, s in sections.items()]
     if skipped:

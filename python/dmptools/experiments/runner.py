@@ -92,27 +92,30 @@ def keys(steps: list[Step]) -> dict[str, str]:
     out: dict[str, str] = {}
     for s in order(steps):
         what = {"kind": s.kind, "config": s.config, "deps": {d: out[d] for d in s.deps}}
-        if s.kind in VERSIONS:
+        if VERSIONS.get(s.kind, 1) != 1:
             what["version"] = VERSIONS[s.kind]
         out[s.name] = hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
     return out
 
 
 def code_commit() -> str | None:
-    """The git commit of the code running, where it runs from a checkout (None elsewhere). A
-    checkout with uncommitted changes gives its commit with "+changes"."""
+    """The git commit (HEAD) of the checkout the code runs from, when asked (None outside a
+    checkout), with "+changes" where its sources (python/, cpp/, the build files) have changes
+    not committed, untracked files included (built extensions are ignored by .gitignore)."""
     import subprocess
 
-    here = Path(__file__).parent
+    def git(*args: str) -> str | None:
+        r = subprocess.run(["git", *args], cwd=Path(__file__).parent, capture_output=True, text=True, timeout=10)
+        return r.stdout.strip() if r.returncode == 0 else None
+
     try:
-        r = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10)
-        if r.returncode != 0 or not r.stdout.strip():
+        head, top = git("rev-parse", "HEAD"), git("rev-parse", "--show-toplevel")
+        if not head or not top:
             return None
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "."], cwd=here.parent,
-                               capture_output=True, text=True, timeout=10)
+        dirty = git("-C", top, "status", "--porcelain", "--", "python", "cpp", "CMakeLists.txt", "pyproject.toml")
     except (OSError, subprocess.SubprocessError):
         return None
-    return r.stdout.strip() + ("+changes" if dirty.returncode == 0 and dirty.stdout.strip() else "")
+    return head + ("+changes" if dirty else "")
 
 
 def step_commits(root: str | os.PathLike, names: list[str]) -> dict[str, list[str]]:
