@@ -113,3 +113,19 @@ def test_splice_puts_a_newer_runs_experiment_into_the_report(tmp_path, name):
     assert js["step_commits"] == {"old": list(meta["step_seconds"]), "abc": ["step-x"]}
     assert js["spliced"] == [*meta.get("spliced", []), {"experiments": [name], "report_commit": "abc"}]
     assert json.loads((base / "report.json").read_text(encoding="utf-8")) == js
+
+
+def test_splice_adds_an_experiment_the_report_lacks(tmp_path):
+    """The report without its last experiment, spliced with it, is the report again."""
+    report, meta = _report(), json.loads((DOCS / "reduced" / "report.json").read_text(encoding="utf-8"))
+    a = report.index('<a id="fig-3.10"></a>\n')
+    b = report.index("The compute time of every step")
+    row = next(x for x in report.splitlines() if x.startswith("| [") and "](#fig-3.10)" in x)
+    without = (report[:a] + report[b:]).replace(row + "\n", "", 1)
+    assert "fig-3.10" not in summary_results(without) and "fig-3.10" not in sections(without)
+    less = {**meta, "experiments": {k: v for k, v in meta["experiments"].items() if k != "fig-3.10"}}
+    base = _folder(tmp_path / "base", without, less)
+    only = {**meta, "experiments": {"fig-3.10": meta["experiments"]["fig-3.10"]}}
+    js = splice(base, _folder(tmp_path / "new", report, only), ["fig-3.10"])
+    assert (base / "report.md").read_text(encoding="utf-8") == report
+    assert js["experiments"] == meta["experiments"] and list(js["experiments"])[-1] == "fig-3.10"

@@ -142,7 +142,8 @@ def figures_as_text(report: str, run: str) -> str:
 
 def splice(base: str | Path, new: str | Path, names: list[str], run: str = "results/reduced") -> dict:
     """Replaces the experiments ``names`` of the report in folder ``base`` (report.md, report.json)
-    by those of the report in folder ``new``, which must be every experiment of the newer report
+    by those of the report in folder ``new`` (an experiment the report lacks is added after the
+    others), which must be every experiment of the newer report
     (so that its step times and commits are theirs): their sections (figures as text naming
     ``run``, see :func:`figures_as_text`), summary rows, verdicts, step times and, where both
     reports record them, the steps' commits and the report's line on them; report.json records
@@ -163,16 +164,27 @@ def splice(base: str | Path, new: str | Path, names: list[str], run: str = "resu
         if js.get(key) != new_js.get(key):
             raise ValueError(f"the reports ran different seeds ({key}: {js.get(key)} and {new_js.get(key)})")
     for name in names:
-        if name not in js["experiments"] or name not in new_js["experiments"]:
-            raise ValueError(f"{name!r} is not in both reports")
-        a, b = _block(md, name)
-        c, d = _block(new_md, name)
-        md = md[:a] + new_md[c:d] + md[b:]
         row = re.compile(rf"^\| \[[^\]]+\]\(#{re.escape(name)}\) \|.*$", re.M)
-        line, old_line = row.search(new_md), row.search(md)
-        if line is None or old_line is None:
-            raise ValueError(f"a report has no summary row for {name!r}")
-        md = md.replace(old_line.group(0), line.group(0), 1)
+        line = row.search(new_md)
+        if line is None:
+            raise ValueError(f"the newer report has no summary row for {name!r}")
+        c, d = _block(new_md, name)
+        if name in js["experiments"]:  # replaced where it stands
+            a, b = _block(md, name)
+            old_line = row.search(md)
+            if old_line is None:
+                raise ValueError(f"the report has no summary row for {name!r}")
+            md = md[:a] + new_md[c:d] + md[b:]
+            md = md.replace(old_line.group(0), line.group(0), 1)
+        else:  # added after the others, in the summary and as a section
+            last = list(re.finditer(r"^\| \[[^\]]+\]\(#[^)]+\) \|.*$", md, flags=re.M))
+            end = md.find("\nThe compute time of every step")
+            if not last or end < 0:
+                raise ValueError("the report has no summary table or no closing line")
+            md = md[:end + 1] + new_md[c:d] + md[end + 1:]
+            at = last[-1].end()
+            md = md[:at] + "\n" + line.group(0) + md[at:]
+            js["skipped"] = [s for s in js.get("skipped", []) if not s.startswith(f"{name}:")]
         js["experiments"][name] = new_js["experiments"][name]
     js["step_seconds"].update(new_js["step_seconds"])
     js["compute_hours"] = round(sum(js["step_seconds"].values()) / 3600, 2)
