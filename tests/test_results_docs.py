@@ -37,7 +37,7 @@ def test_the_reports_verdicts_are_its_json():
     report = _report()
     meta = json.loads((DOCS / "reduced" / "report.json").read_text(encoding="utf-8"))
     results, parts = summary_results(report), sections(report)
-    assert list(results) == list(parts) == list(meta["experiments"]) and len(results) == 11
+    assert list(results) == list(parts) == list(meta["experiments"]) and len(results) == 12
     for name, e in meta["experiments"].items():
         line = verdict(e["held"], [c["outcome"] for c in e["checks"]])
         assert results[name] == line, name
@@ -118,14 +118,15 @@ def test_splice_puts_a_newer_runs_experiment_into_the_report(tmp_path, name):
 def test_splice_adds_an_experiment_the_report_lacks(tmp_path):
     """The report without its last experiment, spliced with it, is the report again."""
     report, meta = _report(), json.loads((DOCS / "reduced" / "report.json").read_text(encoding="utf-8"))
-    a = report.index('<a id="fig-3.10"></a>\n')
+    name = list(sections(report))[-1]
+    a = report.index(f'<a id="{name}"></a>\n')
     b = report.index("The compute time of every step")
-    row = next(x for x in report.splitlines() if x.startswith("| [") and "](#fig-3.10)" in x)
+    row = next(x for x in report.splitlines() if x.startswith("| [") and f"](#{name})" in x)
     without = (report[:a] + report[b:]).replace(row + "\n", "", 1)
-    assert "fig-3.10" not in summary_results(without) and "fig-3.10" not in sections(without)
-    less = {**meta, "experiments": {k: v for k, v in meta["experiments"].items() if k != "fig-3.10"}}
+    assert name not in summary_results(without) and name not in sections(without)
+    less = {**meta, "experiments": {k: v for k, v in meta["experiments"].items() if k != name}}
     base = _folder(tmp_path / "base", without, less)
-    only = {**meta, "experiments": {"fig-3.10": meta["experiments"]["fig-3.10"]}}
-    js = splice(base, _folder(tmp_path / "new", report, only), ["fig-3.10"])
+    only = {**meta, "experiments": {name: meta["experiments"][name]}}
+    js = splice(base, _folder(tmp_path / "new", report, only), [name])
     assert (base / "report.md").read_text(encoding="utf-8") == report
-    assert js["experiments"] == meta["experiments"] and list(js["experiments"])[-1] == "fig-3.10"
+    assert js["experiments"] == meta["experiments"] and list(js["experiments"])[-1] == name
