@@ -347,7 +347,7 @@ def test_predict_from_image_files(runs, tmp_path):
     doc = json.loads((out / "small.json").read_text())
     spec = DMP.from_dict(doc["spec"])
     y = spec.rollout(np.array(doc["params"]), len(t_xy))
-    assert np.allclose(t_xy[:, 1:], y, atol=1e-5) and t_xy[1, 0] == pytest.approx(0.01)
+    assert np.allclose(t_xy[:, 1:3], y, atol=1e-5) and t_xy[1, 0] == pytest.approx(0.01)
     assert cv2.imread(str(out / "small.png")) is not None
     sheet = predict_images(r["a"], [files["photo"], tmp_path / "photo2.jpg"], tmp_path / "sheet", sheet=True)
     assert sheet[0]["n_points"] > 10

@@ -408,3 +408,79 @@ def test_parallelism_far_beyond_the_cores_is_refused_before_any_work(tmp_path, a
         os.chdir(cwd)
     assert r.exit_code != 0 and f"{option} must be a whole number from" in " ".join(r.output.split())
     assert not any(tmp_path.iterdir())
+
+
+def _ray_worker_of(step: str) -> int | None:
+    """The pid of the Ray worker process running step ``step`` (its task is named dmptools-<step>)."""
+    for proc in Path("/proc").iterdir():
+        try:
+            if proc.name.isdigit() and f"dmptools-{step}".encode() in (proc / "cmdline").read_bytes():
+                return int(proc.name)
+        except OSError:
+            continue
+    return None
+
+
+@pytest.fixture(scope="module")
+def ray_cluster():
+    """A local Ray cluster of 2 CPUs for the tests of ``--executor ray``."""
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    yield ray
+    ray.shutdown()
+
+
+def test_the_ray_executor_gives_the_same_report_and_reuses_every_step(finished, ray_cluster, tmp_path):
+    _, md, _, n_steps = finished
+    out = tmp_path / "ray"
+    assert reproduce(out, "test", amnist=None, jobs=2, executor="ray").read_text() == md
+    events = []
+    reproduce(out, "test", amnist=None, executor="ray", events=lambda kind, step, **i: events.append((kind, i)))
+    assert events == [("plan", {"todo": [], "reused": n_steps})]
+
+
+def _kill_when_running(step: str, stop: list) -> None:
+    deadline = time.time() + 300  # a guard against a hung test, not a timing
+    while time.time() < deadline and not stop:
+        pid = _ray_worker_of(step)
+        if pid is not None:
+            os.kill(pid, signal.SIGKILL)
+            stop.append("killed")
+            return
+        time.sleep(0.02)
+
+
+@pytest.mark.parametrize("retries", [2, 0])
+def test_a_step_killed_on_a_ray_worker_is_retried_or_reported(ray_cluster, tmp_path, monkeypatch, retries):
+    """The worker running a step dies half way: Ray runs the step again in an emptied folder, or,
+    with no retries left, the step is reported failed and has no marker (never half-written)."""
+    import threading
+
+    from dmptools.experiments import executors
+
+    monkeypatch.setattr(executors, "RAY_RETRIES", retries)
+    step = Step("slow", "digits", {"variant": "s-mnist", "settings": {"n_per_digit": 300}})
+    stop: list = []
+    killer = threading.Thread(target=_kill_when_running, args=("slow", stop))
+    killer.start()
+    try:
+        if retries:
+            res = run_plan([step], tmp_path, jobs=1, executor="ray")
+            assert res["slow"] == {"samples": 3000}
+            assert (tmp_path / "steps" / "slow" / "step.json").is_file()
+        else:
+            with pytest.raises(ReproduceError, match="step slow failed: .*(Crash|died|Died)"):
+                run_plan([step], tmp_path, jobs=1, executor="ray")
+            assert not (tmp_path / "steps" / "slow" / "step.json").exists()
+    finally:
+        stop.append("done")
+        killer.join()
+    assert stop[0] == "killed"  # the step's worker was killed while it ran
+
+
+def test_executor_options_are_checked_before_any_work(tmp_path):
+    for kwargs, message in (({"executor": "slurm"}, "unknown executor"), ({"address": "auto"}, "--executor ray"),
+                            ({"gpus": 1.0}, "--executor ray"), ({"executor": "ray", "gpus": -1.0}, "GPUs")):
+        with pytest.raises(ReproduceError, match=message):
+            reproduce(tmp_path / "o", "test", amnist=None, **kwargs)
+        assert not (tmp_path / "o").exists()

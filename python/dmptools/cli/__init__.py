@@ -47,6 +47,7 @@ def info() -> None:
 
 
 from dmptools.cli import evaluate, gen_data, throw_rl  # noqa: E402
+from dmptools.cli.export import export  # noqa: E402
 from dmptools.cli.reproduce import reproduce  # noqa: E402
 from dmptools.cli.train import train  # noqa: E402
 
@@ -55,6 +56,7 @@ app.command("train")(train)
 app.add_typer(evaluate.app, name="eval")
 app.add_typer(throw_rl.app, name="throw-rl")
 app.command("reproduce")(reproduce)
+app.command("export")(export)
 
 
 DEBUG_ENV = "DMPTOOLS_DEBUG"  # set (to anything but 0) for the traceback of an unexpected error

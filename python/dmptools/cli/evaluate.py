@@ -107,18 +107,40 @@ def compare(
 @app.command("predict")
 def predict(
     images: list[Path] = typer.Argument(..., metavar="IMAGE...", help="PNG / JPEG files of any size."),
-    run_dir: Path = typer.Option(..., "--run", help="Run directory from `dmptools train`."),
+    run_dir: Path = typer.Option(None, "--run", help="Run directory from `dmptools train` (default: the model "
+                                 "shipped with dmptools, trained for real handwriting; docs/model-card.md)."),
     out: Path = typer.Option(Path("predictions"), "--out", parser=out_path,
                              help="Folder for the CSV, JSON and PNG files."),
     sheet: bool = typer.Option(False, "--sheet", help="First find a sheet of paper (photos, 2.5.8)."),
     duration: float = typer.Option(3.0, "--duration", help="Seconds for AL-DMP runs (quintic schedule)."),
+    paper: str = typer.Option(None, "--paper", metavar="WxH", help="Write on a sheet of this size: metres "
+                              "(0.1x0.1) or with a unit (210x297mm); positions in metres in the sheet frame "
+                              "(origin bottom-left, y up)."),
+    rate: float = typer.Option(None, "--rate", metavar="HZ", help="Samples per second of the written trajectory "
+                               "(default: the primitive's own, 100)."),
+    max_speed: float = typer.Option(None, "--max-speed", metavar="M/S", help="Pen speed limit (needs --paper)."),
+    max_accel: float = typer.Option(None, "--max-accel", metavar="M/S^2", help="Pen acceleration limit (needs "
+                                    "--paper)."),
+    on_limit: str = typer.Option("slow", "--on-limit", help="slow: a movement faster than a limit is slowed "
+                                 "(a longer tau); error: it is refused."),
+    mcap: bool = typer.Option(False, "--mcap", help="Also a ROS 2 bag (MCAP) per image: one "
+                              "trajectory_msgs/MultiDOFJointTrajectory (needs --paper; pip install "
+                              "\"dmptools[robot]\")."),
 ) -> None:
-    """Predict a movement for image files: trajectory CSV (t, x, y), primitive JSON, overlay PNG."""
+    """Predict a movement for image files: trajectory CSV (t, x, y, vx, vy, ax, ay), primitive JSON,
+    overlay PNG; on a sheet in metres at a robot's rate with --paper / --rate."""
     from dmptools.evaluation.predict import predict_images
+    from dmptools.export.sheet import Limits, parse_paper
 
+    if on_limit not in ("slow", "error"):
+        raise typer.BadParameter(f"expected slow or error, got {on_limit!r}", param_hint="--on-limit")
     try:
-        results = predict_images(run_dir, images, out, sheet=sheet, duration=duration)
+        results = predict_images(run_dir, images, out, sheet=sheet, duration=duration,
+                                 paper=parse_paper(paper) if paper is not None else None, rate=rate,
+                                 limits=Limits(max_speed, max_accel, slow=on_limit == "slow"), mcap=mcap)
     except (ValueError, OSError) as e:
         _fail(e)
     for r in results:
-        typer.echo(f"{r['image']}: {r['n_points']} points over {r['duration_s']:.2f} s -> {r['csv']}")
+        slowed = f", slowed {r['time_scale']:.2f}x to the limits" if r["time_scale"] > 1 else ""
+        typer.echo(f"{r['image']}: {r['n_points']} points over {r['duration_s']:.2f} s (peak "
+                   f"{r['peak_speed']:.3g} {r['unit']}/s{slowed}) -> {r['csv']}")

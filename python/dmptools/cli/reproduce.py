@@ -29,6 +29,12 @@ def reproduce(
     amnist: Path = typer.Option(None, "--amnist", help="The a-MNIST folder (default ../shared/data/amnist when "
                                                        "present); without it the real-handwriting experiments are "
                                                        "skipped."),
+    executor: str = typer.Option("local", "--executor", help="local: worker processes on this machine; ray: tasks "
+                                 "on a Ray cluster (pip install \"dmptools[cluster]\"; --out on storage every node "
+                                 "sees at the same path; docs/reproduce.md)."),
+    address: str = typer.Option(None, "--address", help="The Ray cluster to join (e.g. auto, or HOST:6379); default: "
+                                "a Ray instance on this machine of --jobs x --threads CPUs."),
+    gpus: float = typer.Option(0.0, "--gpus-per-training", help="GPUs each training step asks Ray for (0: CPU)."),
 ) -> None:
     """Run the dissertation's experiments and write OUT/report.md beside the published numbers."""
     from dmptools.cli.progress import plan_progress
@@ -39,7 +45,8 @@ def reproduce(
     try:
         with plan_progress() as events:
             report = run(out, scale, only, jobs=jobs, threads=threads, force=force,
-                         amnist=amnist if amnist is not None else "auto", events=events, seeds=seeds)
+                         amnist=amnist if amnist is not None else "auto", events=events, seeds=seeds,
+                         executor=executor, address=address, gpus=gpus)
     except (ReproduceError, OSError) as e:
         typer.echo(f"error: {e}", err=True)
         raise typer.Exit(1) from e

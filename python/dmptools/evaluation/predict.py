@@ -1,9 +1,11 @@
 """``dmptools eval predict``: image files in, executable movements out.
 
-For each image: the predicted trajectory as CSV (``t, x, y``: seconds and pixels of the network
-input, x = column, y = row; for a network trained on backgrounds in the digit frame, pixels of a
-digit image, as the JSON's ``frame`` says), the primitive as JSON (``spec`` loads with ``DMP.from_dict`` /
-``ALDMP.from_dict``, ``params`` in its layout) and an overlay PNG.
+For each image: the predicted trajectory as CSV (``t, x, y, vx, vy, ax, ay``: seconds, and pixels
+of the network input, x = column, y = row, per second and per second squared; for a network trained on
+backgrounds in the digit frame, pixels of a digit image, as the JSON's ``frame`` says; with a
+sheet, metres in the sheet frame of dmptools.export.sheet, at the robot's rate and inside its
+limits), the primitive as JSON (``spec`` loads with ``DMP.from_dict`` / ``ALDMP.from_dict``,
+``params`` in its layout), an overlay PNG and, when asked, a ROS 2 bag (MCAP).
 """
 
 from __future__ import annotations
@@ -19,8 +21,10 @@ import numpy as np
 from dmptools.evaluation import figures
 from dmptools.evaluation.evaluate import MAX_ROLLOUT_S, EvaluationError, check_plausible, rollout_samples
 from dmptools.evaluation.images import find_sheet, network_input, read_grey
+from dmptools.export.sheet import Limits, Sheet, robot_trajectory
 from dmptools.fileio import atomic_file
 from dmptools.primitives import DMP
+from dmptools.training.pretrained import load_pretrained
 from dmptools.training.run import load_run
 
 PRIMITIVE_FORMAT = "dmptools-primitive"
@@ -48,7 +52,7 @@ def sheet_size(run) -> int:
     return int(_settings(run).get("image_size", run.model.image_size))
 
 
-OUTPUTS = (".csv", ".json", ".png")
+OUTPUTS = (".csv", ".json", ".png", ".mcap")
 
 
 def _is_prediction(path: Path) -> bool:
@@ -80,15 +84,23 @@ def _check_outputs(out: Path, images: Sequence, stems: list[str]) -> None:
                                   "or remove it")
 
 
-def predict_images(run_dir: str | os.PathLike, images: Sequence[str | os.PathLike], out: str | os.PathLike,
-                   sheet: bool = False, duration: float = 3.0) -> list[dict]:
-    """Predicts a movement for every image file; writes ``<stem>.csv``, ``<stem>.json`` and
-    ``<stem>.png`` into ``out``. Every image is read and checked before anything is written."""
+def predict_images(run_dir: str | os.PathLike | None, images: Sequence[str | os.PathLike], out: str | os.PathLike,
+                   sheet: bool = False, duration: float = 3.0, paper: Sheet | None = None, rate: float | None = None,
+                   limits: Limits = Limits(), mcap: bool = False) -> list[dict]:
+    """Predicts a movement for every image file; writes ``<stem>.csv``, ``<stem>.json``,
+    ``<stem>.png`` (and ``<stem>.mcap``) into ``out``. ``run_dir`` None: the shipped model.
+    ``paper``, ``rate`` and ``limits``: the movement on a sheet, at a rate (Hz, default the
+    primitive's own), slowed to the limits (dmptools.export.sheet). Every image is read and
+    checked, and every movement made, before anything is written."""
     if not images:
         raise EvaluationError("no image files given")
     if not (np.isfinite(duration) and 0 < duration <= MAX_ROLLOUT_S):
         raise EvaluationError(f"--duration must be positive and at most {MAX_ROLLOUT_S:g} s, got {duration}")
-    run = load_run(run_dir)
+    if mcap:
+        if paper is None:
+            raise EvaluationError("a ROS 2 bag (--mcap) holds metres: give the sheet (--paper) too")
+        from dmptools.export.rosbag import write_bag  # fails now, before any work, where mcap is not installed
+    run = load_pretrained() if run_dir is None else load_run(run_dir)
     size = run.model.image_size
     inputs = []
     for path in images:
@@ -105,23 +117,32 @@ def predict_images(run_dir: str | os.PathLike, images: Sequence[str | os.PathLik
     params = [run.predict(x[None])[0] for x in inputs]
     movements = [trajectory(run.spec, p, duration) for p in params]
     check_plausible(run, [y for _, y in movements], max(side, *(max(x.shape) for x in inputs)))
+    pages = [(side, side) if digit else (x.shape[1], x.shape[0]) for x in inputs]
+    robot = [robot_trajectory(t, y, page, paper, rate, limits) for (t, y), page in zip(movements, pages)]
     out.mkdir(parents=True, exist_ok=True)
     results = []
-    for path, stem, x, p, (t, y) in zip(images, stems, inputs, params, movements):
+    for path, stem, x, p, (_, y), page, r in zip(images, stems, inputs, params, movements, pages, robot):
         frame = (f"pixels of a {side} x {side} digit image (the digit's own frame, wherever it is in the input)"
-                 if digit else f"pixels of the {x.shape[1]} x {x.shape[0]} network input")
+                 if digit else f"pixels of the {page[0]} x {page[1]} network input")
         buf = io.StringIO()
-        np.savetxt(buf, np.column_stack([t, y]), delimiter=",", header="t,x,y", comments="", fmt="%.6f")
-        doc = {"format": PRIMITIVE_FORMAT, "version": 1, "image": str(path), "run": str(run_dir),
-               "frame": f"{frame}, x = column, y = row (down)",
+        np.savetxt(buf, r.columns(), delimiter=",", header="t,x,y,vx,vy,ax,ay", comments="", fmt="%.9g")
+        doc = {"format": PRIMITIVE_FORMAT, "version": 2, "image": str(path),
+               "run": "pretrained" if run_dir is None else str(run_dir),
+               "frame": r.frame if paper else f"{frame}, x = column, y = row (down)",
                "sheet": sheet, "spec": run.spec.to_dict(), "params": p.tolist(),
-               "duration_s": float(t[-1])}
+               "duration_s": float(r.t[-1]), "robot": {**r.summary(), "page_px": list(page), "limits": {
+                   "max_speed_m_per_s": limits.max_speed, "max_accel_m_per_s2": limits.max_accel,
+                   "on_limit": "slow" if limits.slow else "error"},
+                   **({"paper_m": [paper.width, paper.height]} if paper else {})}}
         for name, content in ((f"{stem}.csv", buf.getvalue().encode()),
                               (f"{stem}.json", (json.dumps(doc, indent=2) + "\n").encode())):
             with atomic_file(out / name) as f:
                 f.write(content)
+        if mcap:
+            write_bag(out / f"{stem}.mcap", r)
         page = np.zeros((side, side), np.float32) if digit else x  # a digit-frame movement on a blank digit page
         figures.write_png(figures.overlay_tile(page, None, y, tile=max(160, 4 * max(page.shape))), out / f"{stem}.png")
-        results.append({"image": str(path), "csv": str(out / f"{stem}.csv"), "n_points": len(t),
-                        "duration_s": float(t[-1])})
+        results.append({"image": str(path), "csv": str(out / f"{stem}.csv"), "n_points": len(r.t),
+                        "duration_s": float(r.t[-1]), "time_scale": r.time_scale, "unit": r.unit,
+                        "peak_speed": r.peak_speed, "peak_accel": r.peak_accel})
     return results

@@ -20,7 +20,7 @@ REAL_TARGETS = {"mean_px": 1.2, "digit_px": 2.0, "of_ceiling": 0.9, "over_templa
 TRANSFER_TARGET = 0.95
 
 
-def _natural_run(sc: Scale) -> list[Step]:
+def natural_run(sc: Scale) -> list[Step]:
     """The project's recipe for real handwriting: the network trained on the natural family, one
     writing direction per look (docs/results.md: the rounds that led to it, and their seeds)."""
     net = sc.training.nets[-1]
@@ -32,7 +32,7 @@ def amnist_steps(sc: Scale, ctx: dict) -> list[Step]:
     """The two networks on the benchmark: the s-MNIST one is Table 2.2's run (seed 0), shared."""
     net = sc.training.nets[-1]
     return [smnist_step(sc), *([judge_step()] if sc.legible else []), table_2_2_run(sc, net, "trajectory"),
-            *_natural_run(sc),
+            *natural_run(sc),
             Step("amnist", "amnist", {"source": str(ctx["amnist"]), **AMNIST_TEST}, cost=1.0),
             evaluate_step("eval-amnist-natural", f"train-{net}-trajectory-natural", "@amnist/data.npz", sc),
             evaluate_step("eval-amnist", f"train-{net}-trajectory", "@amnist/data.npz", sc)]

@@ -10,9 +10,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
 
-from dmptools.experiments import chapter2, chapter3, realwriting
+from dmptools.experiments import chapter2, chapter3, pretrained, realwriting
 from dmptools.experiments.configs import SCALES, Scale
 from dmptools.experiments.digest import provenance
+from dmptools.experiments.executors import EXECUTORS
 from dmptools.experiments.runner import ReproduceError, Step, code_commit, run_plan, step_commits, step_seconds
 from dmptools.experiments.sections import Experiment, Section
 from dmptools.experiments.verdicts import HELD, NOTHING
@@ -41,6 +42,8 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
                "digits", ALL, realwriting.amnist_steps, realwriting.amnist_report, needs="amnist"),
     Experiment("natural-transfer", "Natural-handwriting digits: training that transfers to real handwriting",
                CH2, realwriting.natural_steps, realwriting.natural_report, needs="amnist"),
+    Experiment("pretrained-model", "The shipped writing model: trained, measured and packaged", CH2,
+               pretrained.pretrained_steps, pretrained.pretrained_report, needs="amnist"),
     Experiment("table-3.1", "Table 3.1: reproduction errors of the latent spaces", ALL, chapter3.table_3_1_steps,
                chapter3.table_3_1_report),
     Experiment("table-3.2", "Table 3.2: GPR throwing errors in the three spaces", ALL, chapter3.table_3_2_steps,
@@ -95,12 +98,21 @@ def plan(scale: str = "demo", only: Sequence[str] = (), amnist: str | os.PathLik
 
 def reproduce(out: str | os.PathLike, scale: str = "demo", only: Sequence[str] = (), jobs: int = 2,
               threads: int = 1, force: bool = False, amnist: str | os.PathLike | None = "auto",
-              events: Callable[..., None] | None = None, seeds: int | None = None) -> Path:
+              events: Callable[..., None] | None = None, seeds: int | None = None, executor: str = "local",
+              address: str | None = None, gpus: float = 0.0) -> Path:
     """Runs the experiments and writes ``out/report.md`` (and report.json); returns its path.
     ``amnist="auto"`` takes ``../shared/data/amnist`` when present, None leaves a-MNIST out;
-    ``seeds``: training seeds per cell (default: the scale's)."""
-    check_parallel("jobs", jobs, ReproduceError)
+    ``seeds``: training seeds per cell (default: the scale's); ``executor``, ``address``,
+    ``gpus``: where the steps run (:func:`dmptools.experiments.runner.run_plan`)."""
+    if executor == "local":  # a cluster's steps in flight are bounded by its own resources
+        check_parallel("jobs", jobs, ReproduceError)
     check_parallel("threads", threads, ReproduceError)
+    if executor not in EXECUTORS:
+        raise ReproduceError(f"unknown executor {executor!r}; choose {' or '.join(EXECUTORS)}")
+    if executor == "local" and (address is not None or gpus):
+        raise ReproduceError("--address and --gpus-per-training are options of --executor ray")
+    if not (isinstance(gpus, (int, float)) and not isinstance(gpus, bool) and 0 <= gpus <= 64):
+        raise ReproduceError(f"--gpus-per-training must be a number of GPUs from 0 to 64, got {gpus!r}")
     if amnist == "auto":
         amnist = default_amnist()
     chosen, skipped, steps = plan(scale, only, amnist, seeds)
@@ -111,7 +123,8 @@ def reproduce(out: str | os.PathLike, scale: str = "demo", only: Sequence[str] =
         ctx = {"amnist": Path(amnist).resolve() if amnist is not None else None, "steps": out / "steps"}
         with folder_lock(out, "reproduction", ReproduceError):
             t0 = time.time()
-            results = run_plan(steps, out, jobs=jobs, threads=threads, force=force, events=events)
+            results = run_plan(steps, out, jobs=jobs, threads=threads, force=force, events=events, executor=executor,
+                               address=address, gpus=gpus)
             sections = {n: EXPERIMENTS[n].report(results, sc, ctx) for n in chosen}
             seconds = step_seconds(out, [s.name for s in steps])
             commits = step_commits(out, [s.name for s in steps])

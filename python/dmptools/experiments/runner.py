@@ -13,16 +13,13 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import shutil
-import time
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 
+from dmptools.experiments.executors import make_executor
 from dmptools.fileio import atomic_file, parse_json
-from dmptools.parallel import stop_workers
 
 MARKER = "step.json"
 REF = "@"  # "@name/file" in a configuration: a file of step "name"
@@ -154,22 +151,6 @@ def result_digest(result: dict) -> str:
     return hashlib.sha256(json.dumps(result, sort_keys=True).encode()).hexdigest()
 
 
-def _worker_init(threads: int) -> None:
-    """A worker with ``threads`` torch threads that dies with the reproduction (Linux), so that a
-    killed run leaves no orphan writing into the folders the next run redoes."""
-    try:
-        import ctypes
-        import signal
-
-        ctypes.CDLL(None).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-    os.environ["OMP_NUM_THREADS"] = str(threads)
-    import torch
-
-    torch.set_num_threads(threads)
-
-
 def critical_chains(steps: list[Step]) -> dict[str, float]:
     """For each step, its cost plus that of the costliest chain of steps that read from it;
     ``steps`` in ``order``."""
@@ -184,18 +165,13 @@ def critical_chains(steps: list[Step]) -> dict[str, float]:
     return chain
 
 
-def _run_step(kind: str, config: dict, folder: str) -> tuple[dict, float]:
-    from dmptools.experiments.steps import KINDS
-
-    t0 = time.perf_counter()
-    result = KINDS[kind](config, Path(folder))
-    return result, time.perf_counter() - t0
-
-
 def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads: int = 1, force: bool = False,
-             events: Callable[..., None] | None = None) -> dict[str, dict]:
-    """Runs every step not yet finished under ``root/steps`` in ``jobs`` worker processes of
-    ``threads`` torch threads each; returns {step name: result}.
+             events: Callable[..., None] | None = None, executor: str = "local", address: str | None = None,
+             gpus: float = 0.0) -> dict[str, dict]:
+    """Runs every step not yet finished under ``root/steps``, ``jobs`` at a time, each with
+    ``threads`` torch threads; returns {step name: result}. ``executor``: "local" worker
+    processes, or "ray" tasks (on the cluster at ``address``, with ``gpus`` GPUs per training
+    step; dmptools.experiments.executors), which must see ``root`` at the same path.
 
     ``events(kind, step, **info)`` reports progress: "plan" (info: todo, reused), "start", "done"
     (seconds) and "failed" (error). A failed step stops the steps that read from it; the others
@@ -227,8 +203,10 @@ def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads:
     running: dict[Future, Step] = {}
     commit = code_commit()
     workers = max(1, min(jobs, len(todo)))
-    pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
-                               initializer=_worker_init, initargs=(threads,))
+    try:
+        pool = make_executor(executor, workers, threads, address, gpus)
+    except (ValueError, ImportError) as e:
+        raise ReproduceError(str(e)) from None
     try:
         while todo or running:
             ready = [s for s in todo if all(d in results or d in failed for d in s.deps)]
@@ -243,13 +221,8 @@ def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads:
                 if len(running) >= workers:
                     todo.insert(0, s)
                     break
-                folder = base / s.name
-                if folder.is_symlink() or folder.is_file():
-                    folder.unlink()  # the link itself, never what it points to
-                shutil.rmtree(folder, ignore_errors=True)
-                folder.mkdir(parents=True)
                 config = _walk(s.config, lambda ref: str(base / ref[1:]))
-                running[pool.submit(_run_step, s.kind, config, str(folder))] = s
+                running[pool.submit(s.kind, config, str(base / s.name))] = s  # run_step empties the folder
                 emit("start", s)
             if not running:
                 continue
@@ -270,9 +243,9 @@ def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads:
                 results[s.name] = result
                 emit("done", s, seconds=seconds)
     except BaseException:  # an error, Ctrl-C or SIGTERM: the steps running are not waited for
-        stop_workers(pool)
+        pool.stop()
         raise
-    pool.shutdown()
+    pool.close()
     if failed:
         raise ReproduceError("; ".join(f"step {k} failed: {v}" for k, v in failed.items()))
     return results

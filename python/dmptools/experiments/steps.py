@@ -66,6 +66,13 @@ def train(cfg: dict, out: Path) -> dict:
             "best_val_error_px": summary.get("best_val_error_px")}
 
 
+def package_model(cfg: dict, out: Path) -> dict:
+    """The run's best weights and config as the package ships a model (``out/<name>/``)."""
+    from dmptools.training.pretrained import PRETRAINED, package_run
+
+    return {"name": PRETRAINED, "sha256": package_run(cfg["run"], out / PRETRAINED)}
+
+
 def evaluate(cfg: dict, out: Path) -> dict:
     """``dmptools eval`` of one run on one dataset split, written into ``out``."""
     from dmptools.evaluation.report import evaluate_run
@@ -136,7 +143,7 @@ VERSIONS: dict[str, int] = {
 
 KINDS: dict[str, Callable[[dict, Path], dict]] = {
     "digits": digits, "amnist": amnist, "judge": judge, "classifier-transfer": classifier_transfer,
-    "train": train, "evaluate": evaluate,
+    "train": train, "evaluate": evaluate, "package-model": package_model,
     "compare": compare, "throwing-data": throwing_data, "throwing-latent": throwing_latent,
     "throwing-gpr": throwing_gpr, "throwing-rl": throwing_rl, "throwing-augment": throwing_augment,
 }
