@@ -51,7 +51,7 @@ def main() -> None:
             cv2.imwrite(str(files[-1]), photograph(data.images[j], (side, side), rng))
         predict_images(a.run, files, Path(tmp) / "out")
         # pixels of the 40 px network input, as the clean images' predictions
-        photo = [np.loadtxt(Path(tmp) / "out" / f"{f.stem}.csv", delimiter=",", skiprows=1)[:, 1:] for f in files]
+        photo = [np.loadtxt(Path(tmp) / "out" / f"{f.stem}.csv", delimiter=",", skiprows=1)[:, 1:3] for f in files]
         # the same photographs without the stretch of paper and ink levels (what eval predict did before)
         size, variable = run.model.image_size, run.model.variable_size
         raw = np.stack([network_input(read_grey(f), size, variable, levels=False) for f in files])

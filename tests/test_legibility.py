@@ -111,24 +111,24 @@ def test_a_saved_judge_loads_without_pickle(judge):
 
 
 @needs_amnist
-def test_eval_predict_writes_photographed_real_digits_the_judge_reads(judge, tmp_path):
-    """Issue 19: held-out real digits photographed as a phone would (dark ink on grey paper lit
-    unevenly, blur, noise, any size from 64 to 640 px) and given to ``eval predict`` come back as
-    movements the judge reads as the digit, as often as from the clean images. A small network of
-    the project's recipe (natural family, one way; 300 per class, 40 epochs) reads about 70 % of
-    both (scripts/photographed_digits.py: 84 % with the reduced recipe)."""
-    import cv2
+def test_the_shipped_model_writes_photographed_real_digits_on_a_sheet_the_judge_reads(judge, tmp_path):
+    """Issues 19 and 24: held-out real digits photographed as a phone would (dark ink on grey paper
+    lit unevenly, blur, noise, any size from 64 to 640 px) and given to ``dmptools eval predict
+    --paper 0.1x0.1 --rate 500`` with no run (the model shipped in the package) come back in
+    metres on the sheet at 500 Hz, as movements the judge reads as the digit, as often as from the
+    clean images (scripts/photographed_digits.py measures all 4,160)."""
+    import json
 
+    import cv2
+    from typer.testing import CliRunner
+
+    from dmptools.cli import app
     from dmptools.evaluation.images import photograph
-    from dmptools.evaluation.predict import predict_images, trajectory
-    from dmptools.training import TrainConfig, load_run, train
+    from dmptools.evaluation.predict import trajectory
+    from dmptools.training.pretrained import load_pretrained
 
     model, _ = judge
-    data_path = tmp_path / "natural.npz"
-    generate_digits(DigitSettings(style="natural", one_way=True, n_per_digit=300, seed=0)).save(data_path)
-    train(TrainConfig(data=str(data_path), model="cimednet", loss="trajectory", epochs=40, pretrain_epochs=20,
-                      threads=1), tmp_path / "run")
-    run = load_run(tmp_path / "run")
+    run = load_pretrained()
     real = import_amnist(SOURCE, copies=1)
     rng = np.random.default_rng(7)
     held = np.flatnonzero(~np.isin(real.labels, (3, 5)))
@@ -139,11 +139,20 @@ def test_eval_predict_writes_photographed_real_digits_the_judge_reads(judge, tmp
         h, w = (int(rng.integers(64, 641)),) * 2
         files.append(tmp_path / f"digit_{j}.{'jpg' if j % 2 else 'png'}")
         assert cv2.imwrite(str(files[-1]), photograph(real.images[j], (h, w), rng))
-    predict_images(tmp_path / "run", files, tmp_path / "out")
-    photo = [np.loadtxt(tmp_path / "out" / f"{f.stem}.csv", delimiter=",", skiprows=1)[:, 1:] for f in files]
+    res = CliRunner().invoke(app, ["eval", "predict", *map(str, files), "--out", str(tmp_path / "out"),
+                                   "--paper", "0.1x0.1", "--rate", "500"])
+    assert res.exit_code == 0, res.output
+    photo = []
+    for f in files:
+        rows = np.loadtxt(tmp_path / "out" / f"{f.stem}.csv", delimiter=",", skiprows=1)
+        robot = json.loads((tmp_path / "out" / f"{f.stem}.json").read_text())["robot"]
+        assert robot["unit"] == "m" and np.allclose(np.diff(rows[:, 0]), 0.002)
+        assert (rows[:, 1:3] >= -0.01).all() and (rows[:, 1:3] <= 0.11).all()  # on the sheet, give or take a pen
+        s = robot["metres_per_px"]
+        photo.append(np.column_stack([rows[:, 1] / s, (0.1 - rows[:, 2]) / s]))  # back to page pixels
     clean = [trajectory(run.spec, p, 3.0)[1] for p in run.predict(real.images[idx])]
     labels = real.labels[idx]
     read_photo = (legibility.read_as(model, photo) == labels).mean()
     read_clean = (legibility.read_as(model, clean) == labels).mean()
-    assert read_photo >= 0.55 and read_photo >= read_clean - 0.08, (read_photo, read_clean)
+    assert read_photo >= 0.75 and read_photo >= read_clean - 0.08, (read_photo, read_clean)
     assert np.median(dtw_errors(photo, clean, threads=1)) < 0.3  # the photo gives the clean image's movement
