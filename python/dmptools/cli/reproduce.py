@@ -20,8 +20,10 @@ def reproduce(
                                                       "a cluster)."),
     only: list[str] = typer.Option([], "--only", help="Run only this experiment (repeatable): table-2.1 ... "
                                                       "table-2.5, table-2.2-amnist, amnist-transfer, natural-transfer, "
-                                                      "table-3.1, table-3.2, fig-3.10, fig-3.14 (docs/reproduce.md)."),
-    jobs: int = typer.Option(2, "--jobs", min=1, help="Steps run side by side, each in its own process."),
+                                                      "pretrained-model, table-3.1, table-3.2, fig-3.10, fig-3.14 "
+                                                      "(docs/reproduce.md)."),
+    jobs: int = typer.Option(2, "--jobs", min=1, help="Steps run side by side, each in its own process (with "
+                             "--executor ray: steps in flight on the cluster)."),
     threads: int = typer.Option(1, "--threads", min=1, help="Torch threads per job (one beats two per job here)."),
     seeds: int = typer.Option(None, "--seeds", min=1, help="Training seeds per cell (default: the scale's; reduced "
                                                            "has 3 for Tables 2.2 / 2.3 and 10 for chapter 3)."),

@@ -14,7 +14,8 @@ from dmptools.experiments import chapter2, chapter3, pretrained, realwriting
 from dmptools.experiments.configs import SCALES, Scale
 from dmptools.experiments.digest import provenance
 from dmptools.experiments.executors import EXECUTORS
-from dmptools.experiments.runner import ReproduceError, Step, code_commit, run_plan, step_commits, step_seconds
+from dmptools.experiments.runner import (ReproduceError, Step, code_commit, read_markers, run_plan, step_commits,
+                                         step_seconds)
 from dmptools.experiments.sections import Experiment, Section
 from dmptools.experiments.verdicts import HELD, NOTHING
 from dmptools.fileio import folder_lock, output_dir, write_atomic
@@ -123,16 +124,17 @@ def reproduce(out: str | os.PathLike, scale: str = "demo", only: Sequence[str] =
         ctx = {"amnist": Path(amnist).resolve() if amnist is not None else None, "steps": out / "steps"}
         with folder_lock(out, "reproduction", ReproduceError):
             t0 = time.time()
+            commit = code_commit()
             results = run_plan(steps, out, jobs=jobs, threads=threads, force=force, events=events, executor=executor,
-                               address=address, gpus=gpus)
+                               address=address, gpus=gpus, commit=commit)
             sections = {n: EXPERIMENTS[n].report(results, sc, ctx) for n in chosen}
-            seconds = step_seconds(out, [s.name for s in steps])
-            commits = step_commits(out, [s.name for s in steps])
+            markers = read_markers(out, [s.name for s in steps])
+            seconds, commits = step_seconds(markers), step_commits(markers)
             text = report_md(scale, sections, skipped, seeds, commits)
             write_atomic(out / "report.md", text)
             experiments = {n: {"held": s.held, "claim": s.claim, "checks": [_plain(asdict(c)) for c in s.checks]}
                            for n, s in sections.items()}
-            summary = {"scale": scale, "seeds": seeds, "commit": code_commit(), "seeds_per_cell": _seeds_per_cell(sc),
+            summary = {"scale": scale, "seeds": seeds, "commit": commit, "seeds_per_cell": _seeds_per_cell(sc),
                        "experiments": experiments, "skipped": skipped, "step_seconds": seconds,
                        "step_commits": commits,
                        "compute_hours": round(sum(seconds.values()) / 3600, 2),

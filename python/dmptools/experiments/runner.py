@@ -115,19 +115,6 @@ def code_commit() -> str | None:
     return head + ("+changes" if dirty else "")
 
 
-def step_commits(root: str | os.PathLike, names: list[str]) -> dict[str, list[str]]:
-    """{commit: the finished steps it ran}, from the steps' markers ("unknown" where a marker
-    records none: written before markers kept it, or outside a checkout)."""
-    out: dict[str, list[str]] = {}
-    for n in dict.fromkeys(names):
-        try:
-            commit = json.loads((Path(root) / "steps" / n / MARKER).read_text()).get("commit")
-        except (OSError, ValueError, AttributeError):
-            continue
-        out.setdefault(commit or "unknown", []).append(n)
-    return out
-
-
 def finished(folder: Path, key: str) -> dict | None:
     """The stored result of a step finished with this key, else None (a folder that is a symbolic
     link is never taken: it is replaced)."""
@@ -167,11 +154,12 @@ def critical_chains(steps: list[Step]) -> dict[str, float]:
 
 def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads: int = 1, force: bool = False,
              events: Callable[..., None] | None = None, executor: str = "local", address: str | None = None,
-             gpus: float = 0.0) -> dict[str, dict]:
+             gpus: float = 0.0, commit: str | None = None) -> dict[str, dict]:
     """Runs every step not yet finished under ``root/steps``, ``jobs`` at a time, each with
     ``threads`` torch threads; returns {step name: result}. ``executor``: "local" worker
     processes, or "ray" tasks (on the cluster at ``address``, with ``gpus`` GPUs per training
-    step; dmptools.experiments.executors), which must see ``root`` at the same path.
+    step; dmptools.experiments.executors), which must see ``root`` at the same path. ``commit``:
+    what the markers record as the code that ran (default: :func:`code_commit`).
 
     ``events(kind, step, **info)`` reports progress: "plan" (info: todo, reused), "start", "done"
     (seconds) and "failed" (error). A failed step stops the steps that read from it; the others
@@ -201,7 +189,7 @@ def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads:
         return results
     failed: dict[str, str] = {}
     running: dict[Future, Step] = {}
-    commit = code_commit()
+    commit = code_commit() if commit is None else commit
     workers = max(1, min(jobs, len(todo)))
     try:
         pool = make_executor(executor, workers, threads, address, gpus)
@@ -251,12 +239,34 @@ def run_plan(steps: list[Step], root: str | os.PathLike, jobs: int = 2, threads:
     return results
 
 
-def step_seconds(root: str | os.PathLike, names: list[str]) -> dict[str, float]:
+def read_markers(root: str | os.PathLike, names: list[str]) -> dict[str, dict]:
+    """The markers (step.json) of the finished steps among ``names``, each read once."""
+    out = {}
+    for n in dict.fromkeys(names):
+        try:
+            marker = json.loads((Path(root) / "steps" / n / MARKER).read_text())
+        except (OSError, ValueError):
+            continue
+        if isinstance(marker, dict):
+            out[n] = marker
+    return out
+
+
+def step_seconds(markers: dict[str, dict]) -> dict[str, float]:
     """The compute time each finished step took when it ran."""
     out = {}
-    for n in names:
+    for n, m in markers.items():
         try:
-            out[n] = float(json.loads((Path(root) / "steps" / n / MARKER).read_text())["seconds"])
-        except (OSError, ValueError, KeyError):
+            out[n] = float(m["seconds"])
+        except (KeyError, TypeError, ValueError):
             pass
+    return out
+
+
+def step_commits(markers: dict[str, dict]) -> dict[str, list[str]]:
+    """{commit: the finished steps it ran} ("unknown" where a marker records none: written before
+    markers kept it, or outside a checkout)."""
+    out: dict[str, list[str]] = {}
+    for n, m in markers.items():
+        out.setdefault(m.get("commit") or "unknown", []).append(n)
     return out
