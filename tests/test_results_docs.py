@@ -1,6 +1,6 @@
 """docs/results.md's reduced section against the committed report it summarises: it holds the
 report's digest, the report's verdicts are those of its report.json, and every number in the
-notes after the digest is one of the report's."""
+notes after the digest is one of the report's sections the note is about."""
 
 from __future__ import annotations
 
@@ -47,12 +47,29 @@ def test_the_reports_verdicts_are_its_json():
             assert f"| {c['claim']} | {shown} | {c['statistic']} |" in report, c["claim"]
 
 
-def test_every_number_of_the_notes_is_the_reports():
-    notes = _reduced().split(END, 1)[1]
-    known = set(NUMBER.findall(_report()))
-    numbers = NUMBER.findall(notes)
-    assert len(numbers) > 30
-    assert [x for x in numbers if x not in known] == []
+# The experiments each note is about, by the name it starts with
+NOTE_SECTIONS = {"Table 2.1": ["table-2.1"], "Table 2.2": ["table-2.2", "table-2.2-amnist"], "Table 2.3": ["table-2.3"],
+                 "Tables 2.4 and 2.5": ["table-2.4", "table-2.5"],
+                 "Real handwriting": ["amnist-transfer", "natural-transfer"],
+                 "Table 3.1": ["table-3.1", "table-3.2"], "Fig. 3.10": ["fig-3.10"], "Fig. 3.14": ["fig-3.14"]}
+
+
+def _notes() -> dict[str, str]:
+    """The notes after the digest, by the name in bold they start with."""
+    text = _reduced().split(END, 1)[1]
+    return {m.group(1): m.group(2) for m in re.finditer(r"^- \*\*(.+?)\*\*(.*?)(?=^- \*\*|\Z)", text, re.M | re.S)}
+
+
+def test_every_number_of_the_notes_is_in_the_sections_it_is_about():
+    notes, found = _notes(), sections(_report())
+    assert set(notes) == set(NOTE_SECTIONS)
+    count = 0
+    for name, text in notes.items():
+        known = set(NUMBER.findall("\n".join(line for s in NOTE_SECTIONS[name] for line in found[s])))
+        numbers = NUMBER.findall(text)
+        count += len(numbers)
+        assert [x for x in numbers if x not in known] == [], name
+    assert count > 30
 
 
 def test_a_changed_report_no_longer_matches(tmp_path):
