@@ -25,6 +25,7 @@ def test_info_lists_parameter_counts():
     assert "DMP: 55 parameters" in result.output and "ALDMP: 56 parameters" in result.output
     from dmptools import _core
     assert f"C++ kernels: {_core.kernel_level} (this CPU runs {', '.join(_core.runnable())}" in result.output
+    assert "shipped model: natural-cimednet in " in result.output
 
 
 def test_console_script_is_installed():

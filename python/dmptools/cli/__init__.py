@@ -34,9 +34,11 @@ def _root(
 
 @app.command("info")
 def info() -> None:
-    """Show the C++ kernels' instruction-set level and the default DMP and normalized AL-DMP specs."""
+    """Show the C++ kernels' instruction-set level, the default DMP and normalized AL-DMP specs and
+    the shipped writing model."""
     from dmptools import _core
     from dmptools.primitives import ALDMP, DMP
+    from dmptools.training.pretrained import PRETRAINED, pretrained_path
 
     typer.echo(f"C++ kernels: {_core.kernel_level} (this CPU runs {', '.join(_core.runnable())}; "
                f"{_core.ENV}=<level> picks a lower one)")
@@ -44,6 +46,11 @@ def info() -> None:
         d = spec.to_dict()
         typer.echo(f"{d['kind']}: {spec.n_params} parameters (n_dims={spec.n_dims}, n_basis={spec.n_basis}, "
                    f"alpha_z={spec.alpha_z}, beta_z={spec.beta_z}, alpha_x={spec.alpha_x})")
+    try:
+        typer.echo(f"shipped model: {PRETRAINED} in {pretrained_path()} (eval predict and export use it without "
+                   "a run; docs/model-card.md)")
+    except ValueError as e:
+        typer.echo(f"shipped model: none ({e})")
 
 
 from dmptools.cli import evaluate, gen_data, throw_rl  # noqa: E402
