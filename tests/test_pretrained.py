@@ -57,4 +57,7 @@ def test_the_shipped_model_exports_to_onnx(tmp_path):
     got = ort.InferenceSession(out.read_bytes()).run(["params"], {"images": x})[0]
     with torch.no_grad():
         want = load_pretrained().model(torch.from_numpy(x)).numpy()
-    assert np.abs(got - want).max() <= 1e-5 * np.abs(want).max()
+    assert np.abs(got - want).max() <= 1e-5 * np.abs(want).max()  # float32: the weights reach 1e4-1e5
+    spec = load_pretrained().spec
+    paths = [spec.rollout(p.astype(np.float64), 320) for p in (got, want)]
+    assert np.abs(paths[0] - paths[1]).max() < 1e-3  # px: the same movements
