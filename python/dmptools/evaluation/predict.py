@@ -140,8 +140,9 @@ def predict_images(run_dir: str | os.PathLike | None, images: Sequence[str | os.
                 f.write(content)
         if mcap:
             write_bag(out / f"{stem}.mcap", r)
-        page = np.zeros((side, side), np.float32) if digit else x  # a digit-frame movement on a blank digit page
-        figures.write_png(figures.overlay_tile(page, None, y, tile=max(160, 4 * max(page.shape))), out / f"{stem}.png")
+        canvas = np.zeros((side, side), np.float32) if digit else x  # a digit-frame movement on a blank digit page
+        figures.write_png(figures.overlay_tile(canvas, None, y, tile=max(160, 4 * max(canvas.shape))),
+                          out / f"{stem}.png")
         results.append({"image": str(path), "csv": str(out / f"{stem}.csv"), "n_points": len(r.t),
                         "duration_s": float(r.t[-1]), "time_scale": r.time_scale, "unit": r.unit,
                         "peak_speed": r.peak_speed, "peak_accel": r.peak_accel})
