@@ -151,9 +151,11 @@ def test_eval_predict_writes_a_robot_trajectory_on_the_sheet(runs, tmp_path):
     keep = idx < len(rows)
     assert np.abs(rows[idx[keep], 1:3] - on_sheet[keep]).max() < 1e-4 * max(1.0, k)
     # limits without a sheet, a bag without a sheet: refused before anything is written
-    for args, message in ((["--max-speed", "0.1"], "give the sheet"), (["--mcap"], "--paper"),
-                          (["--paper", "0.1x0.1", "--max-accel", "0.0001", "--on-limit", "error"], "too fast")):
-        bad = tmp_path / f"bad{len(args)}"
+    for i, (args, message) in enumerate(((["--max-speed", "0.1"], "give the sheet"), (["--mcap"], "--paper"),
+                                         (["--rate", "0"], "rate"),
+                                         (["--paper", "0.1x0.1", "--max-accel", "0.0001", "--on-limit", "error"],
+                                          "too fast"))):
+        bad = tmp_path / f"bad{i}"
         res = CliRunner().invoke(app, ["eval", "predict", str(img), "--run", str(runs["cimednet"]), "--out",
                                        str(bad), *args])
         assert res.exit_code != 0 and message in res.output and not bad.exists(), res.output

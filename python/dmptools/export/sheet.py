@@ -132,6 +132,13 @@ def _peaks(spline: CubicSpline, duration: float, n: int) -> tuple[float, float]:
             float(np.linalg.norm(spline(np.concatenate([t, spline.x]), 2), axis=1).max()))
 
 
+def check_rate(rate: float | None) -> None:
+    """Refuses a rate that is not a positive number of Hz up to MAX_RATE_HZ (None: the movement's own)."""
+    if rate is not None and (isinstance(rate, bool) or not isinstance(rate, (int, float)) or
+                             not (math.isfinite(rate) and 0 < rate <= MAX_RATE_HZ)):
+        raise LimitError(f"the rate must be a positive number of Hz up to {MAX_RATE_HZ:,.0f}, got {rate!r}")
+
+
 def robot_trajectory(t: np.ndarray, y: np.ndarray, page: tuple[int, int], sheet: Sheet | None = None,
                      rate: float | None = None, limits: Limits = Limits()) -> RobotTrajectory:
     """The movement (t (n,) s, y (n, 2) page px) on ``sheet`` at ``rate`` Hz (default: its own
@@ -141,11 +148,8 @@ def robot_trajectory(t: np.ndarray, y: np.ndarray, page: tuple[int, int], sheet:
         raise ValueError(f"a movement is t (n,) and y (n, 2) with n >= 2, got {t.shape} and {y.shape}")
     if not (np.isfinite(t).all() and np.isfinite(y).all()) or not (np.diff(t) > 0).all() or t[0] != 0:
         raise ValueError("a movement's times must start at 0 and increase, and its samples be finite")
-    own_rate = 1.0 / float(np.median(np.diff(t)))
-    rate = own_rate if rate is None else rate
-    if isinstance(rate, bool) or not (isinstance(rate, (int, float)) and math.isfinite(rate)
-                                      and 0 < rate <= MAX_RATE_HZ):
-        raise LimitError(f"the rate must be a positive number of Hz up to {MAX_RATE_HZ:,.0f}, got {rate!r}")
+    check_rate(rate)
+    rate = 1.0 / float(np.median(np.diff(t))) if rate is None else rate
     if sheet is None and (limits.max_speed is not None or limits.max_accel is not None):
         raise LimitError("speed and acceleration limits are in metres: give the sheet (--paper) too")
     if sheet is not None:
