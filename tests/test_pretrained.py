@@ -33,13 +33,12 @@ def test_the_shipped_model_loads_and_weighs_at_most_3_mb():
 @needs_amnist
 def test_the_shipped_model_is_the_one_its_card_measures(tmp_path):
     """The held-out real a-MNIST digits, scored as the benchmark scores them: the card's number."""
-    from dmptools.digits.amnist import import_amnist
-    from dmptools.experiments.realwriting import AMNIST_TEST
+    from dmptools.experiments import steps
+    from dmptools.experiments.realwriting import amnist_test_step
 
-    data = tmp_path / "a-mnist.npz"
-    cfg = {k: v for k, v in AMNIST_TEST.items() if k != "split_fractions"}
-    import_amnist(SOURCE, **cfg, split_fractions=tuple(AMNIST_TEST["split_fractions"])).save(data)
-    s = evaluate_run(pretrained_path(), data, "test", legible=False, threads=1, out=tmp_path / "eval")
+    step = amnist_test_step({"amnist": SOURCE})
+    steps.amnist(step.config, tmp_path)  # the benchmark's dataset, as reproduce makes it
+    s = evaluate_run(pretrained_path(), tmp_path / "data.npz", "test", legible=False, threads=1, out=tmp_path / "eval")
     held = s["real_handwriting"]["groups"]["held-out"]
     assert held["n"] == 4160 and held["network"]["mean"] == pytest.approx(CARD_HELD_OUT_PX, abs=0.002)
     assert held["baseline_over_network"] > 1.2  # it reads the image: better than the class template

@@ -21,7 +21,7 @@ import numpy as np
 from dmptools.evaluation import figures
 from dmptools.evaluation.evaluate import MAX_ROLLOUT_S, EvaluationError, check_plausible, rollout_samples
 from dmptools.evaluation.images import find_sheet, network_input, read_grey
-from dmptools.export.sheet import Limits, Sheet, check_rate, robot_trajectory
+from dmptools.export.sheet import Limits, Sheet, check_options, robot_trajectory
 from dmptools.fileio import atomic_file
 from dmptools.primitives import DMP
 from dmptools.training.pretrained import load_pretrained
@@ -96,9 +96,7 @@ def predict_images(run_dir: str | os.PathLike | None, images: Sequence[str | os.
         raise EvaluationError("no image files given")
     if not (np.isfinite(duration) and 0 < duration <= MAX_ROLLOUT_S):
         raise EvaluationError(f"--duration must be positive and at most {MAX_ROLLOUT_S:g} s, got {duration}")
-    check_rate(rate)
-    if paper is None and (limits.max_speed is not None or limits.max_accel is not None):
-        raise EvaluationError("speed and acceleration limits are in metres: give the sheet (--paper) too")
+    check_options(paper, rate, limits)
     if mcap:
         if paper is None:
             raise EvaluationError("a ROS 2 bag (--mcap) holds metres: give the sheet (--paper) too")

@@ -17,7 +17,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
 
-from dmptools.parallel import stop_workers
+from dmptools.parallel import check_parallel, stop_workers
 
 EXECUTORS = ("local", "ray")
 RAY_RETRIES = 2  # attempts after a worker died (a machine lost, a process killed); an exception is not retried
@@ -121,11 +121,25 @@ class RayExecutor:
         self.close()
 
 
+def check_executor(name: str, jobs: int, threads: int, address: str | None = None, gpus: float = 0.0,
+                   error: type[Exception] = ValueError) -> None:
+    """Refuses, before any work, an unknown executor, options of the other executor, and more
+    processes than this machine takes (jobs x threads are processes here unless a cluster's
+    ``address`` is given: there its own resources bound them)."""
+    if name not in EXECUTORS:
+        raise error(f"unknown executor {name!r}; choose {' or '.join(EXECUTORS)}")
+    if name == "local" and (address is not None or gpus):
+        raise error("--address and --gpus-per-training are options of --executor ray")
+    if isinstance(gpus, bool) or not isinstance(gpus, (int, float)) or not 0 <= gpus <= 64:
+        raise error(f"--gpus-per-training must be a number of GPUs from 0 to 64, got {gpus!r}")
+    if address is None:
+        check_parallel("jobs", jobs, error)
+    check_parallel("threads", threads, error)
+
+
 def make_executor(name: str, jobs: int, threads: int, address: str | None = None, gpus: float = 0.0):
+    """The executor ``name`` (checked by :func:`check_executor`)."""
+    check_executor(name, jobs, threads, address, gpus)
     if name == "local":
-        if address is not None or gpus:
-            raise ValueError("--address and --gpus-per-training are options of --executor ray")
         return LocalExecutor(jobs, threads)
-    if name == "ray":
-        return RayExecutor(jobs, threads, address, gpus)
-    raise ValueError(f"unknown executor {name!r}; choose {' or '.join(EXECUTORS)}")
+    return RayExecutor(jobs, threads, address, gpus)

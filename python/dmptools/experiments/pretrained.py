@@ -7,7 +7,7 @@ from __future__ import annotations
 from dmptools.evaluation.realwriting import HEADER, benchmark_cells
 from dmptools.experiments.chapter2 import evaluate_step, judge_step
 from dmptools.experiments.configs import Scale
-from dmptools.experiments.realwriting import AMNIST_TEST, natural_run
+from dmptools.experiments.realwriting import amnist_test_step, natural_eval_step, natural_run
 from dmptools.experiments.runner import Step
 from dmptools.experiments.sections import Section, pm
 
@@ -17,8 +17,7 @@ SHIPPED_SCALE = "reduced"  # the scale whose model the package ships
 def pretrained_steps(sc: Scale, ctx: dict) -> list[Step]:
     data, train = natural_run(sc)
     return [data, train, *([judge_step()] if sc.legible else []),
-            Step("amnist", "amnist", {"source": str(ctx["amnist"]), **AMNIST_TEST}, cost=1.0),
-            evaluate_step("eval-amnist-natural", train.name, "@amnist/data.npz", sc),
+            amnist_test_step(ctx), natural_eval_step(sc),
             evaluate_step("eval-natural", train.name, f"@{data.name}/data.npz", sc),
             Step("package-model", "package-model", {"run": f"@{train.name}/run"}, cost=0.1)]
 

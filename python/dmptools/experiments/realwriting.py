@@ -28,13 +28,22 @@ def natural_run(sc: Scale) -> list[Step]:
             train_step(f"train-{net}-trajectory-natural", "natural-one-way", sc, net, "trajectory")]
 
 
+def amnist_test_step(ctx: dict) -> Step:
+    """The benchmark's a-MNIST dataset: the held-out digits and the test 3s and 5s as originals."""
+    return Step("amnist", "amnist", {"source": str(ctx["amnist"]), **AMNIST_TEST}, cost=1.0)
+
+
+def natural_eval_step(sc: Scale) -> Step:
+    """The natural-trained network on the real-handwriting benchmark."""
+    return evaluate_step("eval-amnist-natural", natural_run(sc)[1].name, "@amnist/data.npz", sc)
+
+
 def amnist_steps(sc: Scale, ctx: dict) -> list[Step]:
     """The two networks on the benchmark: the s-MNIST one is Table 2.2's run (seed 0), shared."""
     net = sc.training.nets[-1]
     return [smnist_step(sc), *([judge_step()] if sc.legible else []), table_2_2_run(sc, net, "trajectory"),
             *natural_run(sc),
-            Step("amnist", "amnist", {"source": str(ctx["amnist"]), **AMNIST_TEST}, cost=1.0),
-            evaluate_step("eval-amnist-natural", f"train-{net}-trajectory-natural", "@amnist/data.npz", sc),
+            amnist_test_step(ctx), natural_eval_step(sc),
             evaluate_step("eval-amnist", f"train-{net}-trajectory", "@amnist/data.npz", sc)]
 
 

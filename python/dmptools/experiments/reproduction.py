@@ -13,13 +13,12 @@ from pathlib import Path
 from dmptools.experiments import chapter2, chapter3, pretrained, realwriting
 from dmptools.experiments.configs import SCALES, Scale
 from dmptools.experiments.digest import provenance
-from dmptools.experiments.executors import EXECUTORS
+from dmptools.experiments.executors import check_executor
 from dmptools.experiments.runner import (ReproduceError, Step, code_commit, read_markers, run_plan, step_commits,
                                          step_seconds)
 from dmptools.experiments.sections import Experiment, Section
 from dmptools.experiments.verdicts import HELD, NOTHING
 from dmptools.fileio import folder_lock, output_dir, write_atomic
-from dmptools.parallel import check_parallel
 
 __all__ = ["EXPERIMENTS", "SCALES", "ReproduceError", "default_amnist", "plan", "reproduce", "settings"]
 
@@ -105,15 +104,7 @@ def reproduce(out: str | os.PathLike, scale: str = "demo", only: Sequence[str] =
     ``amnist="auto"`` takes ``../shared/data/amnist`` when present, None leaves a-MNIST out;
     ``seeds``: training seeds per cell (default: the scale's); ``executor``, ``address``,
     ``gpus``: where the steps run (:func:`dmptools.experiments.runner.run_plan`)."""
-    if executor == "local":  # a cluster's steps in flight are bounded by its own resources
-        check_parallel("jobs", jobs, ReproduceError)
-    check_parallel("threads", threads, ReproduceError)
-    if executor not in EXECUTORS:
-        raise ReproduceError(f"unknown executor {executor!r}; choose {' or '.join(EXECUTORS)}")
-    if executor == "local" and (address is not None or gpus):
-        raise ReproduceError("--address and --gpus-per-training are options of --executor ray")
-    if not (isinstance(gpus, (int, float)) and not isinstance(gpus, bool) and 0 <= gpus <= 64):
-        raise ReproduceError(f"--gpus-per-training must be a number of GPUs from 0 to 64, got {gpus!r}")
+    check_executor(executor, jobs, threads, address, gpus, ReproduceError)
     if amnist == "auto":
         amnist = default_amnist()
     chosen, skipped, steps = plan(scale, only, amnist, seeds)

@@ -86,10 +86,8 @@ def _quiet():
 
 def to_onnx(run: Run) -> bytes:
     """The serialised ONNX model of ``run``'s network (float32, batch of any size)."""
-    try:
-        from torch.export import Dim
-    except ImportError as e:  # pragma: no cover - torch < 2.1
-        raise ExportError("ONNX export needs torch >= 2.5") from e
+    from torch.export import Dim
+
     m = run.model.float().eval()
     side = m.image_size
     example = torch.zeros(2, side, side)

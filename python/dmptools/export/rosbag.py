@@ -55,8 +55,8 @@ def _mcap():
     return Writer, make_reader, DecoderFactory
 
 
-def _duration(seconds: float) -> dict:
-    ns = int(round(seconds * 1e9))
+def _time(ns: int) -> dict:
+    """builtin_interfaces Time / Duration of a whole number of nanoseconds."""
     return {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
 
 
@@ -75,9 +75,9 @@ def write_bag(path: str | os.PathLike, traj: RobotTrajectory, stamp_ns: int = 0)
     points = [{"transforms": [{"translation": _vec(p), "rotation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}],
                "velocities": [{"linear": _vec(v), "angular": zero}],
                "accelerations": [{"linear": _vec(a), "angular": zero}],
-               "time_from_start": _duration(t)}
+               "time_from_start": _time(int(round(t * 1e9)))}
               for t, p, v, a in zip(traj.t, traj.position, traj.velocity, traj.acceleration)]
-    msg = {"header": {"stamp": _duration(stamp_ns / 1e9), "frame_id": FRAME_ID}, "joint_names": [JOINT],
+    msg = {"header": {"stamp": _time(int(stamp_ns)), "frame_id": FRAME_ID}, "joint_names": [JOINT],
            "points": points}
     buf = io.BytesIO()
     writer = Writer(buf)

@@ -132,11 +132,14 @@ def _peaks(spline: CubicSpline, duration: float, n: int) -> tuple[float, float]:
             float(np.linalg.norm(spline(np.concatenate([t, spline.x]), 2), axis=1).max()))
 
 
-def check_rate(rate: float | None) -> None:
-    """Refuses a rate that is not a positive number of Hz up to MAX_RATE_HZ (None: the movement's own)."""
+def check_options(sheet: Sheet | None, rate: float | None, limits: Limits) -> None:
+    """Refuses, before any work, a rate that is not a positive number of Hz up to MAX_RATE_HZ
+    (None: the movement's own) and limits without a sheet (they are in metres)."""
     if rate is not None and (isinstance(rate, bool) or not isinstance(rate, (int, float)) or
                              not (math.isfinite(rate) and 0 < rate <= MAX_RATE_HZ)):
         raise LimitError(f"the rate must be a positive number of Hz up to {MAX_RATE_HZ:,.0f}, got {rate!r}")
+    if sheet is None and (limits.max_speed is not None or limits.max_accel is not None):
+        raise LimitError("speed and acceleration limits are in metres: give the sheet (--paper) too")
 
 
 def robot_trajectory(t: np.ndarray, y: np.ndarray, page: tuple[int, int], sheet: Sheet | None = None,
@@ -148,10 +151,8 @@ def robot_trajectory(t: np.ndarray, y: np.ndarray, page: tuple[int, int], sheet:
         raise ValueError(f"a movement is t (n,) and y (n, 2) with n >= 2, got {t.shape} and {y.shape}")
     if not (np.isfinite(t).all() and np.isfinite(y).all()) or not (np.diff(t) > 0).all() or t[0] != 0:
         raise ValueError("a movement's times must start at 0 and increase, and its samples be finite")
-    check_rate(rate)
+    check_options(sheet, rate, limits)
     rate = 1.0 / float(np.median(np.diff(t))) if rate is None else rate
-    if sheet is None and (limits.max_speed is not None or limits.max_accel is not None):
-        raise LimitError("speed and acceleration limits are in metres: give the sheet (--paper) too")
     if sheet is not None:
         pos, scale = _to_sheet(y, page, sheet)
         unit, frame = "m", SHEET_FRAME

@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 
 from dmptools.fileio import file_sha256, write_atomic
-from dmptools.training.rundir import RunError, read_run_config
+from dmptools.training.rundir import RunError
 from dmptools.training.run import Run, load_run
 
 PRETRAINED = "natural-cimednet"
@@ -47,8 +47,7 @@ def package_run(run: str | os.PathLike, out: str | os.PathLike) -> dict[str, str
     """Copies a finished run's best weights and its config (dataset paths made relative) into
     ``out``: the files a shipped model consists of. Returns {file: sha256}."""
     run, out = Path(run), Path(out)
-    config = read_run_config(run)
-    load_run(run)  # refuses a run whose weights do not load
+    config = load_run(run).config  # refuses a run whose config or weights do not load
     config["options"]["data"] = _relative(config["options"]["data"])
     config["dataset"]["path"] = _relative(config["dataset"]["path"])
     out.mkdir(parents=True, exist_ok=True)
