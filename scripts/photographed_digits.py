@@ -49,7 +49,7 @@ def main() -> None:
             side = int(rng.integers(64, 641))
             files.append(Path(tmp) / f"digit_{j}.png")
             cv2.imwrite(str(files[-1]), photograph(data.images[j], (side, side), rng))
-        predict_images(a.run, files, Path(tmp) / "out")
+        predict_images(a.run, files, Path(tmp) / "out", refine_on_ink=False)  # the network alone, as the clean rows
         # pixels of the 40 px network input, as the clean images' predictions
         photo = [np.loadtxt(Path(tmp) / "out" / f"{f.stem}.csv", delimiter=",", skiprows=1)[:, 1:3] for f in files]
         # the same photographs without the stretch of paper and ink levels (what eval predict did before)

@@ -114,7 +114,8 @@ def test_a_saved_judge_loads_without_pickle(judge):
 def test_the_shipped_model_writes_photographed_real_digits_on_a_sheet_the_judge_reads(judge, tmp_path):
     """Issues 19 and 24: held-out real digits photographed as a phone would (dark ink on grey paper
     lit unevenly, blur, noise, any size from 64 to 640 px) and given to ``dmptools eval predict
-    --paper 0.1x0.1 --rate 500`` with no run (the model shipped in the package) come back in
+    --paper 0.1x0.1 --rate 500`` with no run (the model shipped in the package, its movements refined
+    on the ink as by default) come back in
     metres on the sheet at 500 Hz, as movements the judge reads as the digit, as often as from the
     clean images (scripts/photographed_digits.py measures all 4,160)."""
     import json
@@ -124,7 +125,9 @@ def test_the_shipped_model_writes_photographed_real_digits_on_a_sheet_the_judge_
 
     from dmptools.cli import app
     from dmptools.evaluation.images import photograph
+    from dmptools.evaluation.evaluate import rollout_samples
     from dmptools.evaluation.predict import trajectory
+    from dmptools.evaluation.refine import refine
     from dmptools.training.pretrained import load_pretrained
 
     model, _ = judge
@@ -150,7 +153,10 @@ def test_the_shipped_model_writes_photographed_real_digits_on_a_sheet_the_judge_
         assert (rows[:, 1:3] >= -0.01).all() and (rows[:, 1:3] <= 0.11).all()  # on the sheet, give or take a pen
         s = robot["metres_per_px"]
         photo.append(np.column_stack([rows[:, 1] / s, (0.1 - rows[:, 2]) / s]))  # back to page pixels
-    clean = [trajectory(run.spec, p, 3.0)[1] for p in run.predict(real.images[idx])]
+    # what eval predict writes from the clean image: the network's movement refined on its ink
+    params = run.predict(real.images[idx])
+    params = refine(run.spec, params, real.images[idx], run.model.head.scale.numpy(), rollout_samples(run.spec, params))
+    clean = [trajectory(run.spec, p, 3.0)[1] for p in params]
     labels = real.labels[idx]
     read_photo = (legibility.read_as(model, photo) == labels).mean()
     read_clean = (legibility.read_as(model, clean) == labels).mean()

@@ -50,10 +50,13 @@ def run(
                               "60,120,200,360,680 (cimednet-plus, vimednet)."),
     no_legibility: bool = typer.Option(False, "--no-legibility", help="Skip the legibility check."),
     threads: int = typer.Option(0, "--threads", min=0, help="Threads for DTW (0: all cores)."),
+    refine: bool = typer.Option(False, "--refine", help="Fit each movement to its image's ink before scoring "
+                                "(test-time refinement; plain digit images; docs/evaluation.md)."),
 ) -> None:
     """Evaluate RUN on a dataset split: errors.csv, summary.json, report.md, overlay.png in RUN/eval/<dataset>/."""
     from rich.progress import Progress
 
+    from dmptools.evaluation.refine import RefineSettings
     from dmptools.evaluation.report import evaluate_run
 
     size_list = _sizes(sizes)
@@ -62,7 +65,8 @@ def run(
             task = bar.add_task("evaluating", total=None)
             summary = evaluate_run(run_dir, data, split, size_list, legible=not no_legibility, threads=threads,
                                    progress=lambda n: bar.advance(task, n),
-                                   total=lambda n: bar.update(task, total=n))
+                                   total=lambda n: bar.update(task, total=n),
+                                   refined=RefineSettings() if refine else None)
     except (ValueError, OSError) as e:
         _fail(e)
     o = summary["errors"]["overall"]
@@ -126,6 +130,9 @@ def predict(
     mcap: bool = typer.Option(False, "--mcap", help="Also a ROS 2 bag (MCAP) per image: one "
                               "trajectory_msgs/MultiDOFJointTrajectory (needs --paper; pip install "
                               "\"dmptools[robot]\")."),
+    refine: bool = typer.Option(None, "--refine/--no-refine", help="Fit each movement to its image's ink before "
+                                "writing it (docs/evaluation.md). Default: on, unless the network writes in a "
+                                "digit's own frame (trained on backgrounds)."),
 ) -> None:
     """Predict a movement for image files: trajectory CSV (t, x, y, vx, vy, ax, ay), primitive JSON,
     overlay PNG; on a sheet in metres at a robot's rate with --paper / --rate."""
@@ -137,7 +144,8 @@ def predict(
     try:
         results = predict_images(run_dir, images, out, sheet=sheet, duration=duration,
                                  paper=parse_paper(paper) if paper is not None else None, rate=rate,
-                                 limits=Limits(max_speed, max_accel, slow=on_limit == "slow"), mcap=mcap)
+                                 limits=Limits(max_speed, max_accel, slow=on_limit == "slow"), mcap=mcap,
+                                 refine_on_ink=refine)
     except (ValueError, OSError) as e:
         _fail(e)
     for r in results:

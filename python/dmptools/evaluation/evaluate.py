@@ -16,6 +16,7 @@ import numpy as np
 from dmptools.digits.backgrounds import background_bank, composite
 from dmptools.digits.dataset import DigitDataset
 from dmptools.evaluation.distance import dtw_distances, resample_arc_length
+from dmptools.evaluation.refine import RefineSettings, refine
 from dmptools.primitives import DMP
 from dmptools.training.run import Run
 
@@ -133,10 +134,14 @@ def digit_frame(data: DigitDataset, index: np.ndarray) -> tuple[np.ndarray, list
 
 def evaluate(run: Run, data: DigitDataset, split: str = "test", size: int | None = None, step: float = 0.2,
              normalize: str = "lengths", seed: int = 0, threads: int = 0,
-             progress: Callable[[int], None] | None = None) -> Evaluation:
+             progress: Callable[[int], None] | None = None, refined: RefineSettings | None = None) -> Evaluation:
     """Predicts and measures the ``split`` samples. ``size``: paste the digits onto test
     backgrounds of ``size`` px first (variable-input networks, Tables 2.4 / 2.5), positions drawn
-    from ``seed``; None evaluates the dataset's own images."""
+    from ``seed``; None evaluates the dataset's own images. ``refined``: each movement fitted to
+    its image's ink first (:mod:`dmptools.evaluation.refine`; plain digit images only)."""
+    if refined is not None and (size is not None or data.digit_images is not None):
+        raise EvaluationError("refinement fits a movement to the ink of a plain digit image; these images "
+                              "have backgrounds, whose clutter is not ink")
     check_compatible(run, data)
     index = data.indices(split)
     if len(index) == 0:
@@ -162,6 +167,10 @@ def evaluate(run: Run, data: DigitDataset, split: str = "test", size: int | None
     params = np.concatenate(params)
     predicted = predicted_paths(run, params)
     check_plausible(run, predicted, int(images.shape[1]))
+    if refined is not None:  # of movements that are plausible: a broken network is named as such first
+        params = refine(run.spec, params, images, run.model.head.scale.detach().cpu().numpy(),
+                        rollout_samples(run.spec, params), refined, progress)
+        predicted = predicted_paths(run, params)
     errors = dtw_errors(predicted, targets, step, normalize, threads)
     return Evaluation(index, data.labels[index], errors, predicted, targets, images, int(images.shape[1]),
                       np.asarray(offsets, np.float64), frame)

@@ -21,6 +21,7 @@ import numpy as np
 from dmptools.evaluation import figures
 from dmptools.evaluation.evaluate import MAX_ROLLOUT_S, EvaluationError, check_plausible, rollout_samples
 from dmptools.evaluation.images import find_sheet, network_input, read_grey
+from dmptools.evaluation.refine import RefineSettings, refine
 from dmptools.export.sheet import Limits, Sheet, check_options, robot_trajectory
 from dmptools.fileio import atomic_file
 from dmptools.primitives import DMP
@@ -86,12 +87,16 @@ def _check_outputs(out: Path, images: Sequence, stems: list[str]) -> None:
 
 def predict_images(run_dir: str | os.PathLike | None, images: Sequence[str | os.PathLike], out: str | os.PathLike,
                    sheet: bool = False, duration: float = 3.0, paper: Sheet | None = None, rate: float | None = None,
-                   limits: Limits = Limits(), mcap: bool = False) -> list[dict]:
+                   limits: Limits = Limits(), mcap: bool = False, refine_on_ink: bool | None = None,
+                   refined: RefineSettings = RefineSettings()) -> list[dict]:
     """Predicts a movement for every image file; writes ``<stem>.csv``, ``<stem>.json``,
     ``<stem>.png`` (and ``<stem>.mcap``) into ``out``. ``run_dir`` None: the shipped model.
     ``paper``, ``rate`` and ``limits``: the movement on a sheet, at a rate (Hz, default the
-    primitive's own), slowed to the limits (dmptools.export.sheet). Every image is read and
-    checked, and every movement made, before anything is written."""
+    primitive's own), slowed to the limits (dmptools.export.sheet). ``refine_on_ink``: each
+    movement fitted to its image's ink with ``refined`` (dmptools.evaluation.refine); None: where
+    the network writes in its input's pixels (not one trained on backgrounds, which writes in the
+    digit's own frame). Every image is read and checked, and every movement made, before anything
+    is written."""
     if not images:
         raise EvaluationError("no image files given")
     if not (np.isfinite(duration) and 0 < duration <= MAX_ROLLOUT_S):
@@ -102,6 +107,11 @@ def predict_images(run_dir: str | os.PathLike | None, images: Sequence[str | os.
             raise EvaluationError("a ROS 2 bag (--mcap) holds metres: give the sheet (--paper) too")
         from dmptools.export.rosbag import write_bag  # fails now, before any work, where mcap is not installed
     run = load_pretrained() if run_dir is None else load_run(run_dir)
+    if refine_on_ink is None:
+        refine_on_ink = run.frame != "digit"
+    elif refine_on_ink and run.frame == "digit":
+        raise EvaluationError("this network was trained on digits pasted onto backgrounds and writes in the digit's "
+                              "own frame: its movements cannot be refined on the input's ink")
     size = run.model.image_size
     inputs = []
     for path in images:
@@ -118,6 +128,11 @@ def predict_images(run_dir: str | os.PathLike | None, images: Sequence[str | os.
     params = [run.predict(x[None])[0] for x in inputs]
     movements = [trajectory(run.spec, p, duration) for p in params]
     check_plausible(run, [y for _, y in movements], max(side, *(max(x.shape) for x in inputs)))
+    if refine_on_ink:  # of movements that are plausible: a broken network is named as such first
+        scale = run.model.head.scale.detach().cpu().numpy()
+        params = [refine(run.spec, p[None], x[None], scale, rollout_samples(run.spec, p[None]), refined)[0]
+                  for p, x in zip(params, inputs)]
+        movements = [trajectory(run.spec, p, duration) for p in params]
     pages = [(side, side) if digit else (x.shape[1], x.shape[0]) for x in inputs]
     robot = [robot_trajectory(t, y, page, paper, rate, limits) for (t, y), page in zip(movements, pages)]
     out.mkdir(parents=True, exist_ok=True)
@@ -130,7 +145,8 @@ def predict_images(run_dir: str | os.PathLike | None, images: Sequence[str | os.
         doc = {"format": PRIMITIVE_FORMAT, "version": 2, "image": str(path),
                "run": "pretrained" if run_dir is None else str(run_dir),
                "frame": r.frame if paper else f"{frame}, x = column, y = row (down)",
-               "sheet": sheet, "spec": run.spec.to_dict(), "params": p.tolist(),
+               "sheet": sheet, "refined": refined.to_dict() if refine_on_ink else None,
+               "spec": run.spec.to_dict(), "params": p.tolist(),
                "duration_s": float(r.t[-1]), "robot": {**r.summary(), "page_px": list(page), "limits": {
                    "max_speed_m_per_s": limits.max_speed, "max_accel_m_per_s2": limits.max_accel,
                    "on_limit": "slow" if limits.slow else "error"},

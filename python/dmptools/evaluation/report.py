@@ -15,6 +15,7 @@ import numpy as np
 from dmptools.digits.dataset import load_dataset
 from dmptools.evaluation import figures, legibility, realwriting
 from dmptools.evaluation.evaluate import Evaluation, EvaluationError, evaluate
+from dmptools.evaluation.refine import RefineSettings
 from dmptools.evaluation.stats import anova_tukey, format_p, paired_t_test, repeated_anova, summarize, t_test
 from dmptools.fileio import file_sha256, output_dir, write_atomic
 from dmptools.parallel import check_parallel
@@ -47,36 +48,45 @@ def overlay(ev: Evaluation, per_label: int = 4, tile: int = 160) -> np.ndarray:
 def evaluate_run(run_dir: str | os.PathLike, data_path: str | os.PathLike, split: str = "test",
                  sizes: Sequence[int] = (), legible: bool = True, threads: int = 0,
                  progress: Callable[[int], None] | None = None, total: Callable[[int], None] | None = None,
-                 out: str | os.PathLike | None = None, judge_cache: str | os.PathLike | None = None) -> dict:
+                 out: str | os.PathLike | None = None, judge_cache: str | os.PathLike | None = None,
+                 refined: RefineSettings | None = None) -> dict:
     """Evaluates the run on the dataset's ``split`` and writes ``out`` (default
-    ``RUN/eval/<dataset stem>/``).
+    ``RUN/eval/<dataset stem>/``, ``RUN/eval/<dataset stem>-refined/`` with ``refined``).
 
     Returns the summary (also in summary.json). ``sizes``: the same test digits on test
     backgrounds of each size as well. ``total(n)`` announces the number of progress steps.
-    ``judge_cache``: where the legibility judge is kept (default: beside ``out``).
+    ``judge_cache``: where the legibility judge is kept (default: beside ``out``). ``refined``:
+    every movement fitted to its image's ink first (:mod:`dmptools.evaluation.refine`).
     """
     check_parallel("threads", threads, EvaluationError, zero_ok=True)
+    if refined is not None and sizes:
+        raise EvaluationError("refinement reads the ink of plain digit images; evaluate --sizes without it")
     run = load_run(run_dir)
     data_path = Path(data_path)
     data = load_dataset(data_path)
-    out = Path(out) if out is not None else Path(run_dir) / "eval" / data_path.stem
+    if refined is not None and data.digit_images is not None:
+        raise EvaluationError(f"{data_path} has backgrounds: refinement reads the ink of plain digit images only")
+    name = data_path.stem + ("-refined" if refined is not None else "")
+    out = Path(out) if out is not None else Path(run_dir) / "eval" / name
     files = ("errors.csv", "sizes.csv", "sizes.png", "overlay.png", "summary.json", "report.md")
     with output_dir(out, EvaluationError, files) as out:
         return _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, threads, progress, total,
-                              judge_cache)
+                              judge_cache, refined)
 
 
 def _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, threads, progress, total,
-                   judge_cache) -> dict:
+                   judge_cache, refined) -> dict:
     n = len(data.indices(split))
     real = realwriting.is_benchmark(data.manifest) and split == "test"
     if total:
-        total(n * (1 + len(sizes)) + (n if legible else 0) + (n if real else 0))
-    ev = evaluate(run, data, split, threads=threads, progress=progress)
+        total(n * (1 + len(sizes)) + (n if legible else 0) + (n if real else 0) + (n if refined else 0))
+    ev = evaluate(run, data, split, threads=threads, progress=progress, refined=refined)
     summary = {"run": str(Path(run_dir).resolve()), "dataset": str(data_path.resolve()),
                "dataset_sha256": file_sha256(data_path), "split": split, "step_px": 0.2,
                "normalize": "lengths", "model": run.config["model"], "epoch": run.epoch,
                "errors": summarize(ev.errors, ev.labels)}
+    if refined is not None:
+        summary["refined"] = refined.to_dict()
     reads = None
     if legible:
         reads = _reads(ev, out, progress, judge_cache)
@@ -125,12 +135,19 @@ def _legibility(ev: Evaluation, reads: dict[str, np.ndarray]) -> dict:
             "by_label": per, "judge": legibility.judge_settings()}
 
 
+def _refined_md(r: dict) -> str:
+    return (" Each movement was refined on its image's ink before it was scored (`--refine`: "
+            f"{r['iterations']} Adam steps of {r['lr']} on a chamfer distance to the pixels of at least "
+            f"{r['ink_level']}, change penalty {r['penalty']}; docs/evaluation.md).")
+
+
 def report_md(s: dict) -> str:
     m = s["model"]
     e = s["errors"]
     lines = [f"# Evaluation of {m['model']} ({m['head']} head) on {Path(s['dataset']).name}, split {s['split']}", "",
              f"Run `{s['run']}` (best epoch {s['epoch']}); DTW between the predicted and the test paths, both "
-             f"resampled every ~{s['step_px']} px of arc length, accumulated cost / (n + m), in pixels.", "",
+             f"resampled every ~{s['step_px']} px of arc length, accumulated cost / (n + m), in pixels."
+             + (_refined_md(s["refined"]) if "refined" in s else ""), "",
              "| digit | n | DTW error, px (mean ± std) | median | max |" + (" legible, predicted | legible, test |"
                                                                              if "legibility" in s else ""),
              "|---|---|---|---|---|" + ("---|---|" if "legibility" in s else "")]

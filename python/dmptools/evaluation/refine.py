@@ -1,0 +1,161 @@
+"""Refinement on the ink: the network's movement corrected to run along its image's ink.
+
+A network reads an image once and writes the movement its training data taught it; on a real
+person's digit the shape comes out close but not exact (the domain gap of issue 19). The image
+itself says where the ink is, though not in which order or direction it was drawn. ``refine``
+keeps what only the network knows (where the movement starts, its direction, its duration tau)
+and moves the path onto the ink: Adam on the primitive's other parameters (a DMP's forcing
+weights, goal and start; all of a normalized AL-DMP's), in the network head's standardised units,
+minimising a robust chamfer distance between the path and the ink pixels (every ink pixel near
+the path, weighted by its ink; every path point near an ink pixel) plus a quadratic penalty on
+the change. Distances are ``sqrt(d^2 + softness^2)``: a stray pixel pulls no harder than a near one.
+
+The settings were chosen on generated digits and the real test 3s and 5s only
+(docs/evaluation.md); the held-out real digits were measured once with them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from dmptools.ops import aldmp_rollout, dmp_rollout
+from dmptools.primitives import ALDMP, DMP
+
+ALDMP_POINTS = 200  # points of s in [0, 1] an AL-DMP path is refined on (the evaluation's)
+CHUNK = 256         # samples refined together
+
+
+@dataclass(frozen=True)
+class RefineSettings:
+    """How a movement is fitted to its image's ink."""
+
+    iterations: int = 100   # Adam steps
+    lr: float = 0.05        # Adam's step, in standardised parameter units
+    penalty: float = 0.3    # weight of the squared change of the standardised parameters
+    ink_level: float = 0.5  # pixels at least this bright (0 paper, 1 ink) are ink
+    every: int = 3          # every how many path samples enter the distance
+    softness: float = 0.5   # px
+
+    def __post_init__(self):
+        for name in ("iterations", "every"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 1:
+                raise ValueError(f"refine {name} must be an integer >= 1, got {v!r}")
+        for name in ("lr", "softness"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise ValueError(f"refine {name} must be a positive number, got {v!r}")
+        if not (isinstance(self.penalty, (int, float)) and np.isfinite(self.penalty) and self.penalty >= 0):
+            raise ValueError(f"refine penalty must be a number >= 0, got {self.penalty!r}")
+        if not (isinstance(self.ink_level, (int, float)) and 0 < self.ink_level < 1):
+            raise ValueError(f"refine ink_level must lie in (0, 1), got {self.ink_level!r}")
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def _check(spec: DMP | ALDMP, params: np.ndarray, images: np.ndarray, scale: np.ndarray) -> None:
+    if params.ndim != 2 or params.shape[1] != spec.n_params:
+        raise ValueError(f"params must have shape (B, {spec.n_params}), got {params.shape}")
+    if images.ndim != 3 or len(images) != len(params):
+        raise ValueError(f"images must have shape ({len(params)}, H, W), one per parameter row, got {images.shape}")
+    if not np.isfinite(params).all():
+        raise ValueError("params hold NaN or inf")
+    if not np.isfinite(images).all():
+        raise ValueError("images hold NaN or inf")
+    if scale.shape != (spec.n_params,) or not (np.isfinite(scale).all() and (scale > 0).all()):
+        raise ValueError(f"scale must be {spec.n_params} positive numbers (the head's standardisation)")
+
+
+def _free(spec: DMP | ALDMP) -> torch.Tensor:
+    """1 for the parameters refinement may change: all but a DMP's tau."""
+    free = torch.ones(spec.n_params, dtype=torch.float64)
+    if isinstance(spec, DMP):
+        free[spec.tau_index] = 0.0
+    return free
+
+
+def _ink(images: np.ndarray, level: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per image its ink pixels' centres (B, K, 2; x = column, y = row, the paths' convention) and
+    their ink as weights (B, K; 0 pads images with fewer than K ink pixels)."""
+    b, h, w = images.shape
+    ink = torch.as_tensor(images.reshape(b, -1), dtype=torch.float32)
+    ink = torch.where(ink >= level, ink, torch.zeros_like(ink))
+    k = max(1, int((ink > 0).sum(1).max()))
+    top = torch.sort(ink, dim=1, descending=True, stable=True).indices[:, :k]
+    rows, cols = np.mgrid[0:h, 0:w]
+    centres = torch.as_tensor(np.stack([cols.ravel(), rows.ravel()], 1), dtype=torch.float32)
+    return centres[top], torch.gather(ink, 1, top)
+
+
+def chamfer(path: torch.Tensor, mask: torch.Tensor, ink: torch.Tensor, weights: torch.Tensor,
+            softness: float) -> torch.Tensor:
+    """Robust chamfer distance (B,) between paths (B, S, 2) with valid points ``mask`` (B, S) and
+    ink pixels (B, K, 2) with ``weights`` (B, K): the weighted mean distance from an ink pixel to
+    the path plus the mean distance from a path point to the ink, each ``sqrt(d^2 + softness^2)``."""
+    path = path.float()
+    d2 = ((ink ** 2).sum(-1)[:, :, None] + (path ** 2).sum(-1)[:, None, :]
+          - 2 * ink @ path.transpose(1, 2)).clamp_min(0)
+    d = torch.sqrt(d2 + softness ** 2)
+    far = torch.finfo(d.dtype).max / 4
+    to_path = torch.where(mask[:, None, :] > 0, d, far).min(2).values
+    to_ink = torch.where(weights[:, :, None] > 0, d, far).min(1).values
+    cover = (weights * to_path).sum(1) / weights.sum(1).clamp_min(1e-12)
+    stay = (mask * to_ink).sum(1) / mask.sum(1).clamp_min(1)
+    return cover + stay
+
+
+def _paths(spec: DMP | ALDMP, params: torch.Tensor, n_steps: int, every: int) -> torch.Tensor:
+    if isinstance(spec, DMP):
+        return dmp_rollout(params, spec, n_steps)[:, ::every]
+    grid = torch.linspace(0.0, 1.0, ALDMP_POINTS, dtype=torch.float64)[::every]
+    return aldmp_rollout(params, grid, spec)
+
+
+def refine(spec: DMP | ALDMP, params, images, scale, samples=None, settings: RefineSettings = RefineSettings(),
+           progress: Callable[[int], None] | None = None) -> np.ndarray:
+    """Parameters (B, P) float64 whose paths run along the ink of ``images`` (B, H, W; 0 paper,
+    1 ink, in the paths' pixels), started from ``params`` (the network's prediction). ``scale``
+    (P,): the head's standardisation, the unit of each parameter's change. ``samples`` (B,): for a
+    DMP, the samples of each movement (``evaluate.rollout_samples``); it keeps its tau, and so its
+    samples. An AL-DMP is refined on 200 points of s. An image with no ink keeps its parameters."""
+    params = np.array(params, dtype=np.float64, copy=True)
+    images = np.asarray(images, dtype=np.float64)
+    scale = np.asarray(scale, dtype=np.float64)
+    _check(spec, params, images, scale)
+    if isinstance(spec, DMP):
+        n = np.asarray(samples, dtype=np.int64) if samples is not None else None
+        if n is None or n.shape != (len(params),) or not (n >= 2).all():
+            raise ValueError("a DMP is refined over its movement's samples: give samples (B,), each >= 2")
+    else:
+        n = np.full(len(params), ALDMP_POINTS)
+    todo = np.flatnonzero((images >= settings.ink_level).any(axis=(1, 2)))
+    todo = todo[np.argsort(n[todo], kind="stable")]  # similar durations together
+    free, unit = _free(spec), torch.as_tensor(scale)
+    for chunk in np.array_split(todo, max(1, -(-len(todo) // CHUNK))):
+        if len(chunk) == 0:
+            continue
+        start = torch.as_tensor(params[chunk])
+        ink, weights = _ink(images[chunk], settings.ink_level)
+        n_steps = int(n[chunk].max())
+        kept = torch.arange(0, n_steps, settings.every)
+        mask = (kept[None, :] < torch.as_tensor(n[chunk])[:, None]).float()
+        u = torch.zeros_like(start, requires_grad=True)
+        opt = torch.optim.Adam([u], lr=settings.lr)
+        for _ in range(settings.iterations):
+            change = u * free
+            path = _paths(spec, start + unit * change, n_steps, settings.every)
+            loss = chamfer(path, mask, ink, weights, settings.softness).sum() \
+                + settings.penalty * change.pow(2).sum()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        params[chunk] = (start + unit * (u.detach() * free)).numpy()
+        if progress:
+            progress(len(chunk))
+    return params

@@ -1,0 +1,59 @@
+"""How much of the refinement's gain needs the network (docs/evaluation.md): the shipped model's
+movements and the class templates (each fitted by a DMP over the natural family's 3 s with the
+quintic schedule) refined on the ink of the same real a-MNIST test digits with the same settings,
+all four scored against the people's own trajectories. The template reads no shape, but refined
+on the ink it gets the shape from the image; what the network adds beyond that is where a digit
+starts and which way it turns.
+
+    python scripts/refine_control.py ../shared/data/amnist [--held-out]
+
+Without ``--held-out`` only the test 3s and 5s (the digits refinement was tuned on).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from scipy import stats
+
+from dmptools.digits.amnist import TRAIN_DIGITS, import_amnist
+from dmptools.digits.render import sample_trajectory
+from dmptools.evaluation.baseline import class_templates, template_paths
+from dmptools.evaluation.evaluate import digit_frame, dtw_errors, predicted_paths, rollout_samples
+from dmptools.evaluation.refine import refine
+from dmptools.training.pretrained import load_pretrained
+
+DURATION_SAMPLES = 301  # the natural family's 3 s at dt = 0.01
+
+
+def main(source: str, held_out: bool) -> None:
+    data = import_amnist(source, copies=1)
+    run = load_pretrained()
+    test = data.indices("test")
+    index = test[np.isin(data.labels[test], TRAIN_DIGITS) != held_out]
+    images, targets = digit_frame(data, index)
+    labels = data.labels[index]
+    scale = run.model.head.scale.numpy()
+    network = run.predict(images)
+    demos = [sample_trajectory(p, DURATION_SAMPLES, run.spec.dt)
+             for p in template_paths(class_templates(images.shape[1]), images, labels)]
+    template = run.spec.fit(np.stack(demos))
+    rows = {}
+    for name, params in (("network", network), ("class template", template)):
+        rows[name] = dtw_errors(predicted_paths(run, params), targets, threads=1)
+        refined = refine(run.spec, params, images, scale, rollout_samples(run.spec, params))
+        rows[f"{name}, refined"] = dtw_errors(predicted_paths(run, refined), targets, threads=1)
+    print(f"{len(index)} {'held-out digits' if held_out else 'test 3s and 5s'}, DTW px (mean ± sd, median):")
+    for name, e in rows.items():
+        print(f"  {name:26s} {e.mean():.3f} ± {e.std(ddof=1):.3f}  {np.median(e):.3f}")
+    for digit in np.unique(labels):
+        m = labels == digit
+        print(f"  {digit}: " + "  ".join(f"{name} {e[m].mean():.3f}" for name, e in rows.items()))
+    a, b = rows["network, refined"], rows["class template, refined"]
+    print(f"refined network against refined template: paired Wilcoxon p = {stats.wilcoxon(a, b).pvalue:.2g}")
+
+
+if __name__ == "__main__":
+    args = [a for a in sys.argv[1:] if a != "--held-out"]
+    main(args[0] if args else "../shared/data/amnist", "--held-out" in sys.argv[1:])
