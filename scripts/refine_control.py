@@ -20,8 +20,7 @@ from scipy import stats
 from dmptools.digits.amnist import TRAIN_DIGITS, import_amnist
 from dmptools.digits.render import sample_trajectory
 from dmptools.evaluation.baseline import class_templates, template_paths
-from dmptools.evaluation.evaluate import digit_frame, dtw_errors, predicted_paths, rollout_samples
-from dmptools.evaluation.refine import refine
+from dmptools.evaluation.evaluate import digit_frame, dtw_errors, predicted_paths, refined_params
 from dmptools.training.pretrained import load_pretrained
 
 DURATION_SAMPLES = 301  # the natural family's 3 s at dt = 0.01
@@ -34,7 +33,6 @@ def main(source: str, held_out: bool) -> None:
     index = test[np.isin(data.labels[test], TRAIN_DIGITS) != held_out]
     images, targets = digit_frame(data, index)
     labels = data.labels[index]
-    scale = run.model.head.scale.numpy()
     network = run.predict(images)
     demos = [sample_trajectory(p, DURATION_SAMPLES, run.spec.dt)
              for p in template_paths(class_templates(images.shape[1]), images, labels)]
@@ -42,7 +40,7 @@ def main(source: str, held_out: bool) -> None:
     rows = {}
     for name, params in (("network", network), ("class template", template)):
         rows[name] = dtw_errors(predicted_paths(run, params), targets, threads=1)
-        refined = refine(run.spec, params, images, scale, rollout_samples(run.spec, params))
+        refined = refined_params(run, params, images)
         rows[f"{name}, refined"] = dtw_errors(predicted_paths(run, refined), targets, threads=1)
     print(f"{len(index)} {'held-out digits' if held_out else 'test 3s and 5s'}, DTW px (mean ± sd, median):")
     for name, e in rows.items():

@@ -125,9 +125,8 @@ def test_the_shipped_model_writes_photographed_real_digits_on_a_sheet_the_judge_
 
     from dmptools.cli import app
     from dmptools.evaluation.images import photograph
-    from dmptools.evaluation.evaluate import rollout_samples
+    from dmptools.evaluation.evaluate import refined_params
     from dmptools.evaluation.predict import trajectory
-    from dmptools.evaluation.refine import refine
     from dmptools.training.pretrained import load_pretrained
 
     model, _ = judge
@@ -155,7 +154,7 @@ def test_the_shipped_model_writes_photographed_real_digits_on_a_sheet_the_judge_
         photo.append(np.column_stack([rows[:, 1] / s, (0.1 - rows[:, 2]) / s]))  # back to page pixels
     # what eval predict writes from the clean image: the network's movement refined on its ink
     params = run.predict(real.images[idx])
-    params = refine(run.spec, params, real.images[idx], run.model.head.scale.numpy(), rollout_samples(run.spec, params))
+    params = refined_params(run, params, real.images[idx])
     clean = [trajectory(run.spec, p, 3.0)[1] for p in params]
     labels = real.labels[idx]
     read_photo = (legibility.read_as(model, photo) == labels).mean()

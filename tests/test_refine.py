@@ -11,8 +11,8 @@ import torch
 
 from dmptools.digits import DigitSettings, generate_digits
 from dmptools.digits.amnist import import_amnist
-from dmptools.evaluation.evaluate import EvaluationError, digit_frame, dtw_errors, evaluate, predicted_paths, \
-    rollout_samples
+from dmptools.evaluation.evaluate import (EvaluationError, digit_frame, dtw_errors, evaluate, predicted_paths,
+                                          refined_params, rollout_samples)
 from dmptools.evaluation.refine import RefineSettings, _ink, chamfer, refine
 from dmptools.training.pretrained import load_pretrained
 
@@ -70,9 +70,8 @@ def test_refinement_fits_a_normalized_aldmp_too(digits):
     bad = _perturbed(true, scale, [], seed=4)
     good = refine(spec, bad, digits.images, scale)
     s = np.linspace(0.0, 1.0, 200)
-    targets = [p for p in digits.trajectories]
-    before = dtw_errors(list(spec.rollout(bad, s)), targets)
-    after = dtw_errors(list(spec.rollout(good, s)), targets)
+    before = dtw_errors(list(spec.rollout(bad, s)), digits.trajectories)
+    after = dtw_errors(list(spec.rollout(good, s)), digits.trajectories)
     assert after.mean() < 0.7 * before.mean()
 
 
@@ -96,7 +95,7 @@ def test_an_image_without_ink_keeps_its_movement_and_bad_input_is_refused(digits
     with pytest.raises(ValueError, match="scale"):
         refine(spec, p, images, -scale, n)
     for kw, match in (({"iterations": 0}, "iterations"), ({"every": 1.5}, "every"), ({"lr": float("nan")}, "lr"),
-                      ({"penalty": -1.0}, "penalty"), ({"ink_level": 1.0}, "ink_level"),
+                      ({"penalty": -1.0}, "penalty"), ({"lr": True}, "lr"), ({"ink_level": 1.0}, "ink_level"),
                       ({"softness": 0}, "softness")):
         with pytest.raises(ValueError, match=match):
             RefineSettings(**kw)
@@ -120,7 +119,7 @@ def test_refined_movements_of_the_shipped_model_are_closer_to_the_real_test_3s_a
     index = test[np.isin(data.labels[test], [3, 5])][:60]
     images, targets = digit_frame(data, index)
     params = run.predict(images)
-    refined = refine(run.spec, params, images, run.model.head.scale.numpy(), rollout_samples(run.spec, params))
+    refined = refined_params(run, params, images)
     before = dtw_errors(predicted_paths(run, params), targets)
     after = dtw_errors(predicted_paths(run, refined), targets)
     assert after.mean() < 0.8 * before.mean()

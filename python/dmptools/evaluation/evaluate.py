@@ -98,6 +98,15 @@ def predicted_paths(run: Run, params: np.ndarray) -> list[np.ndarray]:
     return out
 
 
+def refined_params(run: Run, params: np.ndarray, images: np.ndarray, settings: RefineSettings = RefineSettings(),
+                   progress: Callable[[int], None] | None = None) -> np.ndarray:
+    """The run's predicted ``params`` (B, P) refined on the ink of the ``images`` (B, H, W) it read
+    (:func:`dmptools.evaluation.refine.refine`, in the units of the run's head, over each DMP's own
+    samples)."""
+    return refine(run.spec, params, images, run.model.head.scale.detach().cpu().numpy(),
+                  rollout_samples(run.spec, params), settings, progress)
+
+
 def check_plausible(run: Run, paths: list, side: int) -> None:
     """Refuses paths that go more than ``PLAUSIBLE_REACH`` image sides from their image: no
     network that learned to write does that, but a damaged head (a standardisation scale off by
@@ -168,8 +177,7 @@ def evaluate(run: Run, data: DigitDataset, split: str = "test", size: int | None
     predicted = predicted_paths(run, params)
     check_plausible(run, predicted, int(images.shape[1]))
     if refined is not None:  # of movements that are plausible: a broken network is named as such first
-        params = refine(run.spec, params, images, run.model.head.scale.detach().cpu().numpy(),
-                        rollout_samples(run.spec, params), refined, progress)
+        params = refined_params(run, params, images, refined, progress)
         predicted = predicted_paths(run, params)
     errors = dtw_errors(predicted, targets, step, normalize, threads)
     return Evaluation(index, data.labels[index], errors, predicted, targets, images, int(images.shape[1]),

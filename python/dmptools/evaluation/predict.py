@@ -19,9 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from dmptools.evaluation import figures
-from dmptools.evaluation.evaluate import MAX_ROLLOUT_S, EvaluationError, check_plausible, rollout_samples
+from dmptools.evaluation.evaluate import (MAX_ROLLOUT_S, EvaluationError, check_plausible, refined_params,
+                                          rollout_samples)
 from dmptools.evaluation.images import find_sheet, network_input, read_grey
-from dmptools.evaluation.refine import RefineSettings, refine
+from dmptools.evaluation.refine import RefineSettings
 from dmptools.export.sheet import Limits, Sheet, check_options, robot_trajectory
 from dmptools.fileio import atomic_file
 from dmptools.primitives import DMP
@@ -129,9 +130,7 @@ def predict_images(run_dir: str | os.PathLike | None, images: Sequence[str | os.
     movements = [trajectory(run.spec, p, duration) for p in params]
     check_plausible(run, [y for _, y in movements], max(side, *(max(x.shape) for x in inputs)))
     if refine_on_ink:  # of movements that are plausible: a broken network is named as such first
-        scale = run.model.head.scale.detach().cpu().numpy()
-        params = [refine(run.spec, p[None], x[None], scale, rollout_samples(run.spec, p[None]), refined)[0]
-                  for p, x in zip(params, inputs)]
+        params = [refined_params(run, p[None], x[None], refined)[0] for p, x in zip(params, inputs)]
         movements = [trajectory(run.spec, p, duration) for p in params]
     pages = [(side, side) if digit else (x.shape[1], x.shape[0]) for x in inputs]
     robot = [robot_trajectory(t, y, page, paper, rate, limits) for (t, y), page in zip(movements, pages)]

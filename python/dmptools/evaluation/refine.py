@@ -48,9 +48,10 @@ class RefineSettings:
                 raise ValueError(f"refine {name} must be an integer >= 1, got {v!r}")
         for name in ("lr", "softness"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ValueError(f"refine {name} must be a positive number, got {v!r}")
-        if not (isinstance(self.penalty, (int, float)) and np.isfinite(self.penalty) and self.penalty >= 0):
+        if isinstance(self.penalty, bool) or not (isinstance(self.penalty, (int, float)) and np.isfinite(self.penalty)
+                                                   and self.penalty >= 0):
             raise ValueError(f"refine penalty must be a number >= 0, got {self.penalty!r}")
         if not (isinstance(self.ink_level, (int, float)) and 0 < self.ink_level < 1):
             raise ValueError(f"refine ink_level must lie in (0, 1), got {self.ink_level!r}")

@@ -64,8 +64,6 @@ def evaluate_run(run_dir: str | os.PathLike, data_path: str | os.PathLike, split
     run = load_run(run_dir)
     data_path = Path(data_path)
     data = load_dataset(data_path)
-    if refined is not None and data.digit_images is not None:
-        raise EvaluationError(f"{data_path} has backgrounds: refinement reads the ink of plain digit images only")
     name = data_path.stem + ("-refined" if refined is not None else "")
     out = Path(out) if out is not None else Path(run_dir) / "eval" / name
     files = ("errors.csv", "sizes.csv", "sizes.png", "overlay.png", "summary.json", "report.md")
