@@ -43,6 +43,38 @@ def _chamfer(spec, params, images, samples, settings) -> np.ndarray:
     return chamfer(y, mask, ink, weights, settings.softness).numpy()
 
 
+def test_the_chamfer_distance_and_its_gradient_are_those_of_the_plain_definition():
+    """Against the definition written out over every pair, in float64: padded path points and
+    padded ink pixels never count as nearest, and the gradient flows only to the nearest partners."""
+    rng = np.random.default_rng(5)
+    b, s, k, soft = 3, 17, 11, 0.5
+    path = torch.as_tensor(rng.uniform(0, 40, (b, s, 2)), dtype=torch.float32)
+    ink = torch.as_tensor(rng.uniform(0, 40, (b, k, 2)), dtype=torch.float32)
+    mask = torch.ones(b, s)
+    mask[1, 12:] = 0.0
+    weights = torch.as_tensor(rng.uniform(0.5, 1.0, (b, k)), dtype=torch.float32)
+    weights[2, 7:] = 0.0
+    ink[2, 7:] = path[2, 0]  # padding placed on a path point: it must still not be anyone's nearest ink
+
+    def plain(y):
+        d = torch.sqrt(((ink.double()[:, :, None] - y[:, None]) ** 2).sum(-1) + soft ** 2)  # (B, K, S)
+        far = torch.tensor(float("inf"), dtype=torch.float64)
+        to_path = torch.where(mask[:, None] > 0, d, far).min(2).values
+        to_ink = torch.where(weights[:, :, None] > 0, d, far).min(1).values
+        w, m = weights.double(), mask.double()
+        return (w * to_path).sum(1) / w.sum(1) + (m * to_ink).sum(1) / m.sum(1)
+
+    y = path.clone().requires_grad_(True)
+    got = chamfer(y, mask, ink, weights, soft)
+    got.sum().backward()
+    ref = path.double().requires_grad_(True)
+    want = plain(ref)
+    want.sum().backward()
+    assert torch.allclose(got.double(), want, rtol=1e-5)
+    assert torch.allclose(y.grad.double(), ref.grad, atol=1e-5)
+    assert (y.grad[1, 12:] == 0).all()  # padded path points get no gradient
+
+
 def test_refinement_brings_a_spoilt_dmp_back_onto_its_digits_ink(digits):
     """Weights, goal and start spoilt by noise of 0.6 standard deviations: fitted to the image's ink
     alone, the movement comes back most of the way to the trajectory that drew the image."""

@@ -98,14 +98,24 @@ def chamfer(path: torch.Tensor, mask: torch.Tensor, ink: torch.Tensor, weights: 
             softness: float) -> torch.Tensor:
     """Robust chamfer distance (B,) between paths (B, S, 2) with valid points ``mask`` (B, S) and
     ink pixels (B, K, 2) with ``weights`` (B, K): the weighted mean distance from an ink pixel to
-    the path plus the mean distance from a path point to the ink, each ``sqrt(d^2 + softness^2)``."""
+    the path plus the mean distance from a path point to the ink, each ``sqrt(d^2 + softness^2)``.
+
+    The nearest partners are found without gradient over all B x K x S pairs (the squared norm of
+    the side being searched, minus twice the dot products); the distances, and so the gradient,
+    are then taken only between each point and its partner: a minimum's gradient flows to its
+    argument alone, and the full pair matrix never enters the backward pass."""
     path = path.float()
-    d2 = ((ink ** 2).sum(-1)[:, :, None] + (path ** 2).sum(-1)[:, None, :]
-          - 2 * ink @ path.transpose(1, 2)).clamp_min(0)
-    d = torch.sqrt(d2 + softness ** 2)
-    far = torch.finfo(d.dtype).max / 4
-    to_path = torch.where(mask[:, None, :] > 0, d, far).min(2).values
-    to_ink = torch.where(weights[:, :, None] > 0, d, far).min(1).values
+    with torch.no_grad():
+        inf = torch.tensor(float("inf"))
+        across = path.transpose(1, 2)
+        path_norm = torch.where(mask > 0, (path ** 2).sum(-1), inf)[:, None, :]  # invalid points never nearest
+        ink_norm = torch.where(weights > 0, (ink ** 2).sum(-1), inf)[:, :, None]
+        to_path_at = torch.baddbmm(path_norm, ink, across, alpha=-2).argmin(2)  # (B, K)
+        to_ink_at = torch.baddbmm(ink_norm, ink, across, alpha=-2).argmin(1)    # (B, S)
+    nearest_path = torch.gather(path, 1, to_path_at[..., None].expand(-1, -1, 2))
+    nearest_ink = torch.gather(ink, 1, to_ink_at[..., None].expand(-1, -1, 2))
+    to_path = torch.sqrt(((ink - nearest_path) ** 2).sum(-1) + softness ** 2)
+    to_ink = torch.sqrt(((path - nearest_ink) ** 2).sum(-1) + softness ** 2)
     cover = (weights * to_path).sum(1) / weights.sum(1).clamp_min(1e-12)
     stay = (mask * to_ink).sum(1) / mask.sum(1).clamp_min(1)
     return cover + stay
