@@ -297,6 +297,49 @@ def test_the_real_handwriting_targets_are_judged_on_the_held_out_digits():
         assert met[key] is False and sum(not v for v in met.values()) == 1, kw
 
 
+def test_the_refined_benchmark_step_adds_refinement_and_leaves_the_other_evaluations_as_they_were():
+    """Where users meet the model (``eval predict``) its movements are refined on the ink: the
+    benchmark measures that too, as one more step; the existing evaluations keep their keys."""
+    from dmptools.evaluation.refine import RefineSettings
+    from dmptools.experiments import EXPERIMENTS, SCALES
+
+    for name in ("amnist-transfer", "pretrained-model"):
+        steps = {s.name: s for s in EXPERIMENTS[name].steps(SCALES["reduced"], {"amnist": "amnist"})}
+        refined, plain = steps["eval-amnist-natural-refined"], steps["eval-amnist-natural"]
+        assert refined.config == {**plain.config, "refine": RefineSettings().to_dict()}
+        assert [n for n, s in steps.items() if "refine" in s.config] == [refined.name]
+
+
+def test_the_real_handwriting_report_judges_the_refined_movements():
+    """The amnist-transfer section prints the network, its refined movements and the s-MNIST network,
+    and holds only where the refined movements (what ``eval predict`` writes) meet every target."""
+    from dmptools.experiments import SCALES
+    from dmptools.experiments.realwriting import amnist_report
+
+    def evaluation(mean: float, ratio: float, zeros: float) -> dict:
+        digits = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+        group = lambda title, m: {"title": title, "n": 10, "network": {"mean": m, "std": 0.5},
+                                  "baseline": {"mean": m * ratio, "std": 0.5}, "baseline_over_network": ratio,
+                                  "wilcoxon": {"p": 1e-9}, "legible": 0.9, "ceiling": 0.93,
+                                  "legible_over_ceiling": 0.9 / 0.93}
+        by = {str(d): {"n": 10, "mean": zeros if d == 0 else mean, "std": 0.5} for d in digits}
+        return {"errors": {"by_label": by},
+                "legibility": {"by_label": {str(d): {"predicted": 0.9, "test": 0.93} for d in digits}},
+                "real_handwriting": {"groups": {"held-out": group("held-out digits", mean),
+                                                "3-and-5": group("test 3s and 5s", 0.6)},
+                                     "baseline_by_label": {str(d): 2.4 for d in digits}}}
+
+    sc = SCALES["reduced"]
+    res = {"eval-amnist-natural": evaluation(1.3, 1.3, 2.3), "eval-amnist": evaluation(4.0, 0.5, 4.0)}
+    good = amnist_report({**res, "eval-amnist-natural-refined": evaluation(1.1, 2.2, 1.9)}, sc, {})
+    assert good.held is True
+    assert "Targets on the held-out digits (natural): mean not met, every digit not met" in good.markdown
+    rows = {r[0]: r for t in tables(good.markdown) for r in t}
+    assert rows["0"][2:5] == ["2.300 ± 0.500 (90 %)", "1.900 ± 0.500 (90 %)", "4.000 ± 0.500 (90 %)"]
+    bad = amnist_report({**res, "eval-amnist-natural-refined": evaluation(1.1, 2.2, 2.1)}, sc, {})
+    assert bad.held is False and "(natural, refined on the ink): mean met, every digit not met" in bad.markdown
+
+
 def test_the_table_2_2_amnist_experiment_shares_its_cell_with_table_2_2_and_varies_the_rest():
     from dmptools.experiments import EXPERIMENTS, SCALES
 

@@ -11,6 +11,7 @@ Each table's cells are built from this run (``*_cells``) or from the dissertatio
 from __future__ import annotations
 
 import statistics
+from typing import TYPE_CHECKING
 
 from dmptools.digits.amnist import COPIES
 from dmptools.evaluation.stats import format_p, paired_t_test, two_way_anova
@@ -21,6 +22,9 @@ from dmptools.experiments.runner import Step
 from dmptools.experiments.sections import Section, pm, run_sample, section, seed_suffix
 from dmptools.experiments.verdicts import Sample, Verdict
 from dmptools.training.config import TrainConfig
+
+if TYPE_CHECKING:
+    from dmptools.evaluation.refine import RefineSettings
 
 NET_TITLES = {"imednet": "IMEDNet", "cimednet": "CIMEDNet"}
 DATASETS_2_2 = {"smnist": "s-MNIST", "amnist35": "a-MNIST (3, 5)"}
@@ -65,14 +69,18 @@ def judge_step() -> Step:
     return Step("legibility-judge", "judge", {"settings": judge_settings()}, cost=1.7)
 
 
-def evaluate_step(name: str, run: str, data: str, sc: Scale, legible: bool | None = None, sizes=()) -> Step:
+def evaluate_step(name: str, run: str, data: str, sc: Scale, legible: bool | None = None, sizes=(),
+                  refine: RefineSettings | None = None) -> Step:
+    """``dmptools eval`` of the run's test split; ``refine``: every movement refined on its ink first."""
     legible = sc.legible if legible is None else legible
     # "rollout": each DMP over its own tau (the scoring rule: a change of it must redo every evaluation)
     cfg = {"run": f"@{run}/run", "data": data, "split": "test", "legible": legible, "sizes": list(sizes),
            "rollout": "whole"}
     if legible:
         cfg["judge"] = "@legibility-judge/judge.pt"
-    return Step(name, "evaluate", cfg, cost=0.5 + 0.1 * len(sizes))
+    if refine is not None:  # only then: the keys of the existing evaluations stay as they were
+        cfg["refine"] = refine.to_dict()
+    return Step(name, "evaluate", cfg, cost=0.5 + 0.1 * len(sizes) + (1.0 if refine is not None else 0.0))
 
 
 def _seed_option(seed: int) -> dict:

@@ -7,7 +7,7 @@ from __future__ import annotations
 from dmptools.evaluation.realwriting import HEADER, benchmark_cells
 from dmptools.experiments.chapter2 import evaluate_step, judge_step
 from dmptools.experiments.configs import Scale
-from dmptools.experiments.realwriting import amnist_test_step, natural_eval_step, natural_run
+from dmptools.experiments.realwriting import amnist_test_step, natural_eval_step, natural_refined_step, natural_run
 from dmptools.experiments.runner import Step
 from dmptools.experiments.sections import Section, pm
 
@@ -17,7 +17,7 @@ SHIPPED_SCALE = "reduced"  # the scale whose model the package ships
 def pretrained_steps(sc: Scale, ctx: dict) -> list[Step]:
     data, train = natural_run(sc)
     return [data, train, *([judge_step()] if sc.legible else []),
-            amnist_test_step(ctx), natural_eval_step(sc),
+            amnist_test_step(ctx), natural_eval_step(sc), natural_refined_step(sc),
             evaluate_step("eval-natural", train.name, f"@{data.name}/data.npz", sc),
             Step("package-model", "package-model", {"run": f"@{train.name}/run"}, cost=0.1)]
 
@@ -32,7 +32,8 @@ def pretrained_report(res: dict, sc: Scale, ctx: dict) -> Section:
     except (OSError, ValueError):
         shipped = {}
     same = bool(shipped) and made == shipped
-    synth, real = res["eval-natural"], res["eval-amnist-natural"]
+    synth = res["eval-natural"]
+    real = {"network": res["eval-amnist-natural"], "refined on the ink": res["eval-amnist-natural-refined"]}
     o = synth["errors"]["overall"]
     leg = synth.get("legibility")
     lines = ["The network `dmptools eval predict` uses when no `--run` is given: CIMEDNet trained with the trajectory "
@@ -41,9 +42,11 @@ def pretrained_report(res: dict, sc: Scale, ctx: dict) -> Section:
              "| digits | n | DTW, px | legible |", "|---|---|---|---|",
              f"| generated (natural family, test split) | {o['n']} | {pm(o['mean'], o['std'])} | "
              + (f"{100 * leg['predicted']:.1f} %" if leg else "n/a") + " |", "",
-             "Real handwriting (a-MNIST digits no model was trained or tuned on):", "",
-             "| digits | " + " | ".join(HEADER) + " |", "|---" * (len(HEADER) + 1) + "|",
-             *("| " + " | ".join(r) + " |" for r in benchmark_cells(real["real_handwriting"])), "",
+             "Real handwriting (a-MNIST digits no model was trained or tuned on), the network's movement and the "
+             "same refined on the ink (what `eval predict` writes by default):", "",
+             "| movement | digits | " + " | ".join(HEADER) + " |", "|---" * (len(HEADER) + 2) + "|",
+             *("| " + " | ".join([k, *r]) + " |" for k, e in real.items()
+               for r in benchmark_cells(e["real_handwriting"])), "",
              "| file | made by this run (sha256) | shipped in this installation |", "|---|---|---|"]
     lines += [f"| {f} | `{made[f][:16]}` | `{shipped[f][:16]}` |" if shipped else f"| {f} | `{made[f][:16]}` | none |"
               for f in FILES]

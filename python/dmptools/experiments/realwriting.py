@@ -7,6 +7,7 @@ from __future__ import annotations
 import statistics
 
 from dmptools.evaluation.realwriting import HEADER, benchmark_cells
+from dmptools.evaluation.refine import RefineSettings
 from dmptools.experiments.chapter2 import (NET_TITLES, digits_step, evaluate_step, judge_step, smnist_step,
                                            table_2_2_run, train_step)
 from dmptools.experiments.configs import Scale
@@ -38,12 +39,19 @@ def natural_eval_step(sc: Scale) -> Step:
     return evaluate_step("eval-amnist-natural", natural_run(sc)[1].name, "@amnist/data.npz", sc)
 
 
+def natural_refined_step(sc: Scale) -> Step:
+    """The same with every movement refined on its image's ink (``eval --refine``), as ``eval predict``
+    writes it."""
+    return evaluate_step("eval-amnist-natural-refined", natural_run(sc)[1].name, "@amnist/data.npz", sc,
+                         refine=RefineSettings())
+
+
 def amnist_steps(sc: Scale, ctx: dict) -> list[Step]:
     """The two networks on the benchmark: the s-MNIST one is Table 2.2's run (seed 0), shared."""
     net = sc.training.nets[-1]
     return [smnist_step(sc), *([judge_step()] if sc.legible else []), table_2_2_run(sc, net, "trajectory"),
             *natural_run(sc),
-            amnist_test_step(ctx), natural_eval_step(sc),
+            amnist_test_step(ctx), natural_eval_step(sc), natural_refined_step(sc),
             evaluate_step("eval-amnist", f"train-{net}-trajectory", "@amnist/data.npz", sc)]
 
 
@@ -67,13 +75,16 @@ def real_targets(e: dict) -> dict[str, bool]:
 
 def amnist_report(res: dict, sc: Scale, ctx: dict) -> Section:
     net = NET_TITLES[sc.training.nets[-1]]
-    runs = {"natural": res["eval-amnist-natural"], "s-MNIST": res["eval-amnist"]}
+    runs = {"natural": res["eval-amnist-natural"], "natural, refined on the ink": res["eval-amnist-natural-refined"],
+            "s-MNIST": res["eval-amnist"]}
     lines = [f"{net} trained with the trajectory loss on generated digits only (the natural family, the project's "
              "recipe for real handwriting, and s-MNIST), writing real a-MNIST digits that no model was trained or "
              "tuned on: the held-out digits (0, 1, 2, 4, 6, 7, 8, 9) and the test share of the 3s and 5s, each "
              "against the person's own pen trajectory. The class template is the mean generated trajectory of the "
              "true digit placed on the image's ink box (it reads no shape); the human ceiling is the share of the "
-             "people's own trajectories the legibility judge reads as their digit.", "",
+             "people's own trajectories the legibility judge reads as their digit. \"Refined on the ink\" is the "
+             "natural-trained network's movement fitted to its image's ink, keeping its start, direction and tau "
+             "(`dmptools eval --refine`, what `dmptools eval predict` writes; docs/evaluation.md).", "",
              "| trained on | digits | " + " | ".join(HEADER) + " |", "|---" * (len(HEADER) + 2) + "|"]
     for name, e in runs.items():
         lines += ["| " + " | ".join([name, *row]) + " |" for row in benchmark_cells(e["real_handwriting"])]
@@ -81,18 +92,23 @@ def amnist_report(res: dict, sc: Scale, ctx: dict) -> Section:
     base = runs["natural"]["real_handwriting"]["baseline_by_label"]
     leg = {k: (e.get("legibility") or {}).get("by_label", {}) for k, e in runs.items()}
     lines += ["", "Per digit, DTW error in px (legible share, where measured):", "",
-              "| digit | n | natural | s-MNIST | class template | human ceiling |", "|---|---|---|---|---|---|"]
+              "| digit | n | natural | natural, refined | s-MNIST | class template | human ceiling |",
+              "|---|---|---|---|---|---|---|"]
     for k, x in by["natural"].items():
         cells = [f"{pm(by[r][k]['mean'], by[r][k]['std'])}" + (f" ({100 * leg[r][k]['predicted']:.0f} %)"
                                                                 if k in leg[r] else "") for r in runs]
         ceiling = f"{100 * leg['natural'][k]['test']:.0f} %" if k in leg["natural"] else "n/a"
         lines.append(f"| {k} | {x['n']} | {' | '.join(cells)} | {base[k]:.3f} | {ceiling} |")
-    met = real_targets(runs["natural"])
-    lines += ["", "Targets on the held-out digits (natural-trained): " + ", ".join(
-        f"{k} {'met' if ok else 'not met'}" for k, ok in met.items()) + f" ({_targets_text()}).", "",
+    met = {k: real_targets(runs[k]) for k in ("natural", "natural, refined on the ink")}
+    lines += [""] + [f"Targets on the held-out digits ({k}): " + ", ".join(
+        f"{t} {'met' if ok else 'not met'}" for t, ok in m.items()) + "." for k, m in met.items()]
+    lines += [f"(The targets: {_targets_text()}.)", "",
               "Real images with the person's trajectory (blue) and the natural-trained prediction (red):", "",
-              "![a-MNIST overlay](steps/eval-amnist-natural/overlay.png)"]
-    return Section("\n".join(lines), all(met.values()), "natural-trained network on the held-out real digits: "
+              "![a-MNIST overlay](steps/eval-amnist-natural/overlay.png)", "",
+              "The same images, the prediction refined on the ink (red):", "",
+              "![a-MNIST overlay, refined](steps/eval-amnist-natural-refined/overlay.png)"]
+    return Section("\n".join(lines), all(met["natural, refined on the ink"].values()),
+                   "natural-trained network, refined on the ink as `eval predict` writes, on the held-out real digits: "
                    + _targets_text() + " (the project's targets; not in the dissertation)")
 
 

@@ -74,13 +74,17 @@ def package_model(cfg: dict, out: Path) -> dict:
 
 
 def evaluate(cfg: dict, out: Path) -> dict:
-    """``dmptools eval`` of one run on one dataset split, written into ``out``."""
+    """``dmptools eval`` of one run on one dataset split (``refine``: ``--refine`` with these settings),
+    written into ``out``."""
+    from dmptools.evaluation.refine import RefineSettings
     from dmptools.evaluation.report import evaluate_run
 
+    refined = RefineSettings(**cfg["refine"]) if "refine" in cfg else None
     s = evaluate_run(cfg["run"], cfg["data"], cfg.get("split", "test"), sizes=cfg.get("sizes", ()),
-                     legible=cfg.get("legible", True), threads=1, out=out, judge_cache=cfg.get("judge"))
+                     legible=cfg.get("legible", True), threads=1, out=out, judge_cache=cfg.get("judge"),
+                     refined=refined)
     return {"errors": s["errors"], "legibility": s.get("legibility"), "sizes": s.get("sizes", {}),
-            **({"real_handwriting": s["real_handwriting"]} if "real_handwriting" in s else {})}
+            **{k: s[k] for k in ("real_handwriting", "refined") if k in s}}
 
 
 def compare(cfg: dict, out: Path) -> dict:
