@@ -145,8 +145,10 @@ def refine(spec: DMP | ALDMP, params, images, scale, samples=None, settings: Ref
             raise ValueError("a DMP is refined over its movement's samples: give samples (B,), each >= 2")
     else:
         n = np.full(len(params), ALDMP_POINTS)
-    todo = np.flatnonzero((images >= settings.ink_level).any(axis=(1, 2)))
-    todo = todo[np.argsort(n[todo], kind="stable")]  # similar durations together
+    pixels = (images >= settings.ink_level).sum(axis=(1, 2))
+    todo = np.flatnonzero(pixels)
+    # similar work together: a chunk's pair matrix is padded to its inkiest image and longest path
+    todo = todo[np.argsort(pixels[todo] * n[todo], kind="stable")]
     free, unit = _free(spec), torch.as_tensor(scale)
     for chunk in np.array_split(todo, max(1, -(-len(todo) // CHUNK))):
         if len(chunk) == 0:
