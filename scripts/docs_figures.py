@@ -7,7 +7,8 @@
 
 demo-overlay.png (two s-MNIST test digits per class from the demo's Table 2.2 overlay),
 amnist-transfer-smnist.png and demo-real-handwriting.png (two real a-MNIST test digits per class
-written by the demo's s-MNIST-trained and natural-trained networks),
+written by the demo's s-MNIST-trained network, and by the natural-trained one refined on the ink as
+``eval predict`` writes),
 natural-vs-amnist.png (real a-MNIST 3s and 5s above generated natural ones) and, given a reduced
 run, amnist-transfer-natural.png (the natural-trained network on the held-out a-MNIST digits) and
 sizes-vimednet-aldmp.png (Table 2.5's VIMEDNet at every test size).
@@ -46,7 +47,7 @@ def main(demo: Path, amnist: Path, reduced: Path | None = None) -> None:
                     png)
         cv2.imwrite(str(OUT / "amnist-transfer-smnist.png"), two_per_class(steps / "eval-amnist" / "overlay.png"), png)
         cv2.imwrite(str(OUT / "demo-real-handwriting.png"),
-                    two_per_class(steps / "eval-amnist-natural" / "overlay.png"), png)
+                    two_per_class(steps / "eval-amnist-natural-refined" / "overlay.png"), png)
     else:
         print(f"{demo} holds no demo run: its three figures are left as they are")
     x, y = amnist_train_digit_images(amnist)
