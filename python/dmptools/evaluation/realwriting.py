@@ -85,9 +85,17 @@ def benchmark_md(b: dict) -> list[str]:
             "Each person's own pen trajectory against the network's movement, and against the class template "
             "(the mean generated trajectory of the true digit placed on the image's ink box: no shape read). "
             "Legibility: the share of predicted paths the judge reads as their digit; ceiling: the share of the "
-            "people's own trajectories it reads.", "",
-            "| digits | " + " | ".join(HEADER) + " |", "|---" * (len(HEADER) + 1) + "|",
-            *("| " + " | ".join(r) + " |" for r in benchmark_cells(b))]
+            "people's own trajectories it reads.", "", *benchmark_table({"": b})]
+
+
+def benchmark_table(benchmarks: dict[str, dict], label: str = "") -> list[str]:
+    """The Markdown table of one or more benchmarks (``real_handwriting`` of an evaluation summary),
+    a row per group; with ``label``, a first column names each benchmark by its key."""
+    first = [label] if label else []
+    lines = ["| " + " | ".join([*first, "digits", *HEADER]) + " |", "|---" * (len(HEADER) + 1 + len(first)) + "|"]
+    for name, b in benchmarks.items():
+        lines += ["| " + " | ".join([*([name] if label else []), *row]) + " |" for row in benchmark_cells(b)]
+    return lines
 
 
 def _percent(share: float | None) -> str:

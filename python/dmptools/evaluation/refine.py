@@ -147,7 +147,9 @@ def refine(spec: DMP | ALDMP, params, images, scale, samples=None, settings: Ref
         n = np.full(len(params), ALDMP_POINTS)
     pixels = (images >= settings.ink_level).sum(axis=(1, 2))
     todo = np.flatnonzero(pixels)
-    # similar work together: a chunk's pair matrix is padded to its inkiest image and longest path
+    # a chunk's pair matrix is padded to its inkiest image and its longest path: sorted by the work of
+    # each (ink pixels x samples), digits of about one duration (a network's tau varies little) share
+    # chunks of similar ink
     todo = todo[np.argsort(pixels[todo] * n[todo], kind="stable")]
     free, unit = _free(spec), torch.as_tensor(scale)
     for chunk in np.array_split(todo, max(1, -(-len(todo) // CHUNK))):

@@ -4,7 +4,7 @@ this installation ships (made by the reduced scale; docs/model-card.md)."""
 
 from __future__ import annotations
 
-from dmptools.evaluation.realwriting import HEADER, benchmark_cells
+from dmptools.evaluation.realwriting import benchmark_table
 from dmptools.experiments.chapter2 import evaluate_step, judge_step
 from dmptools.experiments.configs import Scale
 from dmptools.experiments.realwriting import amnist_test_step, natural_eval_step, natural_refined_step, natural_run
@@ -44,9 +44,7 @@ def pretrained_report(res: dict, sc: Scale, ctx: dict) -> Section:
              + (f"{100 * leg['predicted']:.1f} %" if leg else "n/a") + " |", "",
              "Real handwriting (a-MNIST digits no model was trained or tuned on), the network's movement and the "
              "same refined on the ink (what `eval predict` writes by default):", "",
-             "| movement | digits | " + " | ".join(HEADER) + " |", "|---" * (len(HEADER) + 2) + "|",
-             *("| " + " | ".join([k, *r]) + " |" for k, e in real.items()
-               for r in benchmark_cells(e["real_handwriting"])), "",
+             *benchmark_table({k: e["real_handwriting"] for k, e in real.items()}, "movement"), "",
              "| file | made by this run (sha256) | shipped in this installation |", "|---|---|---|"]
     lines += [f"| {f} | `{made[f][:16]}` | `{shipped[f][:16]}` |" if shipped else f"| {f} | `{made[f][:16]}` | none |"
               for f in FILES]

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import statistics
 
-from dmptools.evaluation.realwriting import HEADER, benchmark_cells
+from dmptools.evaluation.realwriting import benchmark_table
 from dmptools.evaluation.refine import RefineSettings
 from dmptools.experiments.chapter2 import (NET_TITLES, digits_step, evaluate_step, judge_step, smnist_step,
                                            table_2_2_run, train_step)
@@ -46,12 +46,13 @@ def natural_refined_step(sc: Scale) -> Step:
                          refine=RefineSettings())
 
 
-def amnist_steps(sc: Scale, ctx: dict) -> list[Step]:
-    """The two networks on the benchmark: the s-MNIST one is Table 2.2's run (seed 0), shared."""
+def amnist_steps(sc: Scale, ctx: dict, refined: bool = True) -> list[Step]:
+    """The two networks on the benchmark: the s-MNIST one is Table 2.2's run (seed 0), shared;
+    ``refined``: the natural one refined on the ink as well."""
     net = sc.training.nets[-1]
     return [smnist_step(sc), *([judge_step()] if sc.legible else []), table_2_2_run(sc, net, "trajectory"),
             *natural_run(sc),
-            amnist_test_step(ctx), natural_eval_step(sc), natural_refined_step(sc),
+            amnist_test_step(ctx), natural_eval_step(sc), *([natural_refined_step(sc)] if refined else []),
             evaluate_step("eval-amnist", f"train-{net}-trajectory", "@amnist/data.npz", sc)]
 
 
@@ -85,9 +86,7 @@ def amnist_report(res: dict, sc: Scale, ctx: dict) -> Section:
              "people's own trajectories the legibility judge reads as their digit. \"Refined on the ink\" is the "
              "natural-trained network's movement fitted to its image's ink, keeping its start, direction and tau "
              "(`dmptools eval --refine`, what `dmptools eval predict` writes; docs/evaluation.md).", "",
-             "| trained on | digits | " + " | ".join(HEADER) + " |", "|---" * (len(HEADER) + 2) + "|"]
-    for name, e in runs.items():
-        lines += ["| " + " | ".join([name, *row]) + " |" for row in benchmark_cells(e["real_handwriting"])]
+             *benchmark_table({k: e["real_handwriting"] for k, e in runs.items()}, "network")]
     by = {k: e["errors"]["by_label"] for k, e in runs.items()}
     base = runs["natural"]["real_handwriting"]["baseline_by_label"]
     leg = {k: (e.get("legibility") or {}).get("by_label", {}) for k, e in runs.items()}
@@ -120,7 +119,7 @@ def _targets_text() -> str:
 
 def natural_steps(sc: Scale, ctx: dict) -> list[Step]:
     """Issue 10's experiment: the natural family against the s-MNIST family on real handwriting."""
-    steps = amnist_steps(sc, ctx)
+    steps = amnist_steps(sc, ctx, refined=False)  # its report reads the networks alone
     t = sc.transfer
     for style in ("s-mnist", "natural"):
         steps += [Step(f"classifier-transfer-{style}-{seed}", "classifier-transfer", {
