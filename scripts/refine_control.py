@@ -2,8 +2,9 @@
 movements and the class templates (each fitted by a DMP over the natural family's 3 s with the
 quintic schedule) refined on the ink of the same real a-MNIST test digits with the same settings,
 all four scored against the people's own trajectories. The template reads no shape, but refined
-on the ink it gets the shape from the image; what the network adds beyond that is where a digit
-starts and which way it turns.
+on the ink it gets the shape from the image; it is given each digit's true class, which the
+network must read, so the control favours it. What the refined network gains over it is what the
+network adds to the ink.
 
     python scripts/refine_control.py ../shared/data/amnist [--held-out]
 

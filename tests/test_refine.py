@@ -14,6 +14,7 @@ from dmptools.digits.amnist import import_amnist
 from dmptools.evaluation.evaluate import (EvaluationError, digit_frame, dtw_errors, evaluate, predicted_paths,
                                           refined_params, rollout_samples)
 from dmptools.evaluation.refine import RefineSettings, _ink, chamfer, refine
+from dmptools.evaluation.report import evaluate_run
 from dmptools.training.pretrained import load_pretrained
 
 SOURCE = Path(__file__).resolve().parents[2] / "shared" / "data" / "amnist"
@@ -133,11 +134,16 @@ def test_an_image_without_ink_keeps_its_movement_and_bad_input_is_refused(digits
             RefineSettings(**kw)
 
 
-def test_evaluation_refuses_refinement_on_images_with_backgrounds():
+def test_evaluation_refuses_refinement_on_images_with_backgrounds(tmp_path):
     data = generate_digits(DigitSettings(n_per_digit=2, background=60, seed=2))
     run = load_pretrained()
     with pytest.raises(EvaluationError, match="backgrounds"):
         evaluate(run, data, "train", refined=RefineSettings())
+    # the sizes of eval --sizes are backgrounds too: refused before any work, nothing written
+    out = tmp_path / "eval"
+    with pytest.raises(EvaluationError, match="--sizes without it"):
+        evaluate_run(tmp_path / "run", tmp_path / "data.npz", sizes=(80,), out=out, refined=RefineSettings())
+    assert not out.exists()
 
 
 @needs_amnist

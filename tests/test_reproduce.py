@@ -302,7 +302,6 @@ def test_the_refined_benchmark_step_adds_refinement_and_leaves_the_other_evaluat
     benchmark measures that too, as one more step; the existing evaluations keep their keys."""
     from dmptools.evaluation.refine import RefineSettings
     from dmptools.experiments import EXPERIMENTS, SCALES
-    from dmptools.experiments.chapter2 import evaluate_step
 
     for name in ("amnist-transfer", "pretrained-model"):
         steps = {s.name: s for s in EXPERIMENTS[name].steps(SCALES["reduced"], {"amnist": "amnist"})}
@@ -311,8 +310,6 @@ def test_the_refined_benchmark_step_adds_refinement_and_leaves_the_other_evaluat
         assert [n for n, s in steps.items() if "refine" in s.config] == [refined.name]
     natural = EXPERIMENTS["natural-transfer"].steps(SCALES["reduced"], {"amnist": "amnist"})
     assert not any("refine" in s.config for s in natural)  # its report reads the networks alone
-    with pytest.raises(ValueError, match="plain digit images"):
-        evaluate_step("eval", "run", "@data/data.npz", SCALES["reduced"], sizes=(80,), refine=RefineSettings())
 
 
 def test_the_real_handwriting_report_judges_the_refined_movements():

@@ -72,8 +72,6 @@ def judge_step() -> Step:
 def evaluate_step(name: str, run: str, data: str, sc: Scale, legible: bool | None = None, sizes=(),
                   refine: RefineSettings | None = None) -> Step:
     """``dmptools eval`` of the run's test split; ``refine``: every movement refined on its ink first."""
-    if refine is not None and sizes:
-        raise ValueError("refinement reads the ink of plain digit images: an evaluation on backgrounds has none")
     legible = sc.legible if legible is None else legible
     # "rollout": each DMP over its own tau (the scoring rule: a change of it must redo every evaluation)
     cfg = {"run": f"@{run}/run", "data": data, "split": "test", "legible": legible, "sizes": list(sizes),
