@@ -6,7 +6,8 @@
 
 Runs ``classifier_transfer`` (the issue's protocol: 2,000 digits per class, 5 epochs) once per seed,
 one thread per process, and prints each seed's share of the real a-MNIST 3s and 5s read correctly,
-what they were read as, the s-MNIST digits per class, and the mean ± sd over the seeds; with
+what they were read as, the share of their affine copies (5 per image, as ``gen-data amnist``
+makes them) read correctly, the s-MNIST digits per class, and the mean ± sd over the seeds; with
 ``--target 0.95`` the one-sample t-test of the seeds' shares of real 3s and 5s against it,
 ``--save FILE`` keeps the per-seed results (JSON) and ``--compare FILE`` tests against such a
 file, paired by seed (the same seeds in both).
@@ -55,10 +56,11 @@ def main() -> None:
     with ProcessPoolExecutor(a.jobs) as pool:
         runs = list(pool.map(_one, [(a.amnist, a.style, s, a.override, a.threads) for s in a.seeds]))
     for r in runs:
-        print(f"seed {r['seed']}: a-MNIST 3 and 5 {100 * r['amnist_3_5']:.1f} %, read as "
+        print(f"seed {r['seed']}: a-MNIST 3 and 5 {100 * r['amnist_3_5']:.1f} % (affine copies "
+              f"{100 * r['amnist_3_5_affine']:.1f} %), read as "
               f"{r['amnist_read_as']}; s-MNIST {100 * r['smnist_test']:.1f} %, per digit "
               + " ".join(f"{d}:{100 * c[int(d)] / max(sum(c), 1):.0f}" for d, c in r["smnist_read_as"].items()))
-    for key in ("amnist_3", "amnist_5", "amnist_3_5", "smnist_test"):
+    for key in ("amnist_3", "amnist_5", "amnist_3_5", "amnist_3_5_affine", "smnist_test"):
         v = [100 * r[key] for r in runs]
         sd = f" ± {statistics.stdev(v):.1f}" if len(v) > 1 else ""
         print(f"{key}: {statistics.fmean(v):.1f}{sd} % over seeds {a.seeds[0]}-{a.seeds[-1]}")
@@ -87,6 +89,12 @@ def _tests(runs: list[dict], a) -> None:
         t = paired_t_test(shares, [other[r["seed"]] for r in runs])
         print(f"against {a.compare}: paired t({t['df']}) = {t['t']:.2f}, {format_p(t['p'])}, "
               f"mean difference {100 * t['mean_difference']:+.1f} points")
+        saved = {r["seed"]: r for r in json.loads(Path(a.compare).read_text())}
+        if all("amnist_3_5_affine" in r for r in saved.values()):
+            t = paired_t_test([r["amnist_3_5_affine"] for r in runs],
+                              [saved[r["seed"]]["amnist_3_5_affine"] for r in runs])
+            print(f"affine copies against {a.compare}: paired t({t['df']}) = {t['t']:.2f}, {format_p(t['p'])}, "
+                  f"mean difference {100 * t['mean_difference']:+.1f} points")
 
 
 if __name__ == "__main__":

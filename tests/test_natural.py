@@ -150,3 +150,30 @@ def test_natural_overrides_change_only_what_they_name_and_are_checked():
             DigitSettings(natural=bad, **kw)
     with pytest.raises(ValueError, match="need style='natural'"):
         DigitSettings(natural={"pen": {"shift": 0.0}})
+
+
+def test_the_affine_share_moves_that_share_of_digits_by_an_affine_map_and_nothing_else():
+    """``PEN["affine"]``: that share of the digits gets 2.5.1.1's affine map after MNIST's framing
+    (as ``gen-data amnist`` moves its copies of the real digits), drawn from a generator of its
+    own, so the other digits and every shape stay the very samples of the family without it."""
+    kw = dict(style="natural", n_per_digit=10, seed=4)
+    plain = generate_digits(DigitSettings(**kw))
+    half = generate_digits(DigitSettings(natural={"pen": {"affine": 0.5}}, **kw))
+    moved = np.array([not np.array_equal(a, b) for a, b in zip(plain.trajectories, half.trajectories)])
+    assert 0.3 < moved.mean() < 0.7
+    for j in range(len(plain)):
+        assert np.array_equal(plain.images[j], half.images[j]) != moved[j]
+        if moved[j]:  # the same path under one affine map, with the ink on it; the pen's timing is
+            # laid along the moved path, so the samples slide along it: fit the map to nearest points
+            a, b = plain.trajectories[j].astype(np.float64), half.trajectories[j].astype(np.float64)
+            x = np.hstack([a, np.ones((len(a), 1))])
+            M, *_ = np.linalg.lstsq(x, b, rcond=None)
+            for _ in range(3):
+                M, *_ = np.linalg.lstsq(x[np.linalg.norm(b[:, None] - (x @ M)[None], axis=2).argmin(1)], b, rcond=None)
+            gap = np.linalg.norm(b[:, None] - (x @ M)[None], axis=2).min(1)
+            assert gap.max() < 0.4 and gap.mean() < 0.1  # px; samples are up to about 0.5 px apart
+            assert np.abs(M[:2] - np.eye(2)).max() > 1e-3 or np.abs(M[2]).max() > 1e-3
+            assert along(half.images[j], half.trajectories[j]).mean() > 0.6
+    for bad in (-0.1, 1.5):
+        with pytest.raises(ValueError, match="share of the digits"):
+            DigitSettings(natural={"pen": {"affine": bad}}, **kw)

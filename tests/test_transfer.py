@@ -14,7 +14,7 @@ pytestmark = pytest.mark.skipif(not (SOURCE / "images.npz").is_file(), reason="a
 
 
 def test_the_transfer_figures_are_the_counts_of_what_each_digit_was_read_as():
-    from dmptools.evaluation.transfer import Protocol, amnist_train_digit_images, classifier_transfer
+    from dmptools.evaluation.transfer import Protocol, amnist_train_digit_images, classifier_transfer, held_out_transfer
 
     torch.set_num_threads(1)
     r = classifier_transfer("s-mnist", SOURCE, seed=0, protocol=Protocol(n_per_digit=100))  # 700 training images
@@ -28,6 +28,9 @@ def test_the_transfer_figures_are_the_counts_of_what_each_digit_was_read_as():
     sm = np.array([r["smnist_read_as"][str(d)] for d in range(10)])
     assert r["smnist_test"] == pytest.approx(np.trace(sm) / sm.sum())
     assert r["smnist_test"] > 0.5  # trained on its own family, far above chance (0.1)
+    # the tuning figure on affine copies of the 3s and 5s is the test's (the same classifier, the same copies)
+    held = held_out_transfer("s-mnist", SOURCE, seed=0, copies=5, protocol=Protocol(n_per_digit=100))
+    assert r["amnist_3_5_affine"] == held["affine"]["3_5"] and r["amnist_3_5"] == held["originals"]["3_5"]
 
 
 def test_the_held_out_check_reads_every_real_digit_and_the_copies_gen_data_amnist_makes():

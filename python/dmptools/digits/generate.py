@@ -125,7 +125,7 @@ def _sample(settings: DigitSettings, label: int, index: int):
     if s.gray:
         width, ink, paper = style_rng.uniform(1.5, 4.0), style_rng.uniform(0.6, 1.0), style_rng.uniform(0.0, 0.4)
     if s.style == "natural":
-        path, img = _natural_sample(s, label, shape_rng, np.random.default_rng([s.seed, index, 2]), ink, paper)
+        path, img = _natural_sample(s, label, index, shape_rng, np.random.default_rng([s.seed, index, 2]), ink, paper)
         traj = N.sample_natural(path, s.n_samples, s.dt, style_rng.uniform(-1, 1) if s.vts else None)
     else:
         path = digit_path(label, shape_rng, s.image_size, s.height * k, s.corner_radius)
@@ -143,7 +143,7 @@ def _sample(settings: DigitSettings, label: int, index: int):
     return img, traj
 
 
-def _natural_sample(s: DigitSettings, label: int, shape_rng, pen_rng, ink: float, paper: float):
+def _natural_sample(s: DigitSettings, label: int, index: int, shape_rng, pen_rng, ink: float, paper: float):
     """The ``natural`` family's path (in pixels) and image, made the way MNIST's are: drawn with a
     pen of MNIST's width into 28 x 28 (box 20 x 20, centre of mass at the centre give or take
     ``PEN["shift"]``), then brought to the image size with bilinear interpolation, as ``gen-data
@@ -158,6 +158,11 @@ def _natural_sample(s: DigitSettings, label: int, shape_rng, pen_rng, ink: float
     path = N.mnist_frame(N.natural_path(label, shape_rng, one_way=s.one_way, forms=forms, traits=traits)[0], src,
                          width, box)
     path = N.place(path, src, width, pen_rng.uniform(-pen["shift"], pen["shift"], 2))  # not always exactly centred
+    if pen["affine"] > 0:  # its own generator: with no share, the family's data stay what they were
+        affine_rng = np.random.default_rng([s.seed, index, 3])
+        if affine_rng.random() < pen["affine"]:
+            c = (src - 1) / 2
+            path = R.apply_affine_points(R.random_affine(affine_rng, (c, c), shift=3.0 * src / 40), path)
     img = np.clip(gain * R.render(path, src, width, blur), 0.0, 1.0)
     if s.image_size != src:
         img = cv2.resize(img, (s.image_size, s.image_size), interpolation=cv2.INTER_LINEAR)

@@ -58,7 +58,10 @@ PEN = {"width": (1.3, 2.8), "blur": (0.25, 0.55), "gain": (1.1, 1.5),
        # the centre of mass placed up to this far (px, in x and in y) from the image centre: MNIST
        # centres exactly, but a classifier that has seen only exact centring reads position as
        # shape (it read s-MNIST's 7s, bounding-box centred with their bar high, as 2s)
-       "shift": 2.5}
+       "shift": 2.5,
+       # the share of digits then given 2.5.1.1's random affine map (+-3 px at 40 px, +-8 deg,
+       # +-10 %, +-0.1 shear), as ``gen-data amnist`` gives its copies of the real digits
+       "affine": 0.0}
 # Writer traits: slant (x shift per unit of height, top to the right), width-to-height ratio,
 # baseline tilt (degrees), and the smooth deformation: amplitude (of the digit's height), number
 # of waves, wavenumber (per digit height). Tuned on a-MNIST's 3s and 5s only (docs/datasets.md).
@@ -80,6 +83,8 @@ def tables(overrides: dict | None = None) -> tuple[dict, dict, dict]:
             if k not in table:
                 raise ValueError(f"natural {name} has no entry {k!r}; it has {', '.join(table)}")
             table[k] = tuple(v) if isinstance(v, list) else v
+    if not 0.0 <= pen["affine"] <= 1.0:
+        raise ValueError(f"natural pen 'affine' is a share of the digits, in [0, 1], got {pen['affine']}")
     for d, weights in overrides.get("forms", {}).items():
         d = int(d)
         if d not in FORMS or not weights or set(weights) - set(FORMS[d]):

@@ -32,11 +32,15 @@ class Protocol:
     momentum: float = 0.9
 
 
-def amnist_train_digit_images(source: str | os.PathLike, image_size: int = 40) -> tuple[np.ndarray, np.ndarray]:
-    """The real images of digits 3 and 5 (originals, no augmentation), resized as ``gen-data amnist`` does."""
-    _, labels, images = read_images(Path(source) / "images.npz")
+def amnist_train_digit_images(source: str | os.PathLike, image_size: int = 40, copies: int = 0
+                              ) -> tuple[np.ndarray, np.ndarray]:
+    """The real images of digits 3 and 5 resized as ``gen-data amnist`` does: the originals (no
+    augmentation), or with ``copies`` their affine copies instead, image by image."""
+    index, labels, images = read_images(Path(source) / "images.npz")
     keep = np.isin(labels, TRAIN_DIGITS)
     x = np.stack([source_image(a, image_size) for a in images[keep]])
+    if copies:
+        return affine_copies(x, index[keep], copies), np.repeat(labels[keep], copies).astype(np.int64)
     return x, labels[keep].astype(np.int64)
 
 
@@ -54,10 +58,11 @@ def protocol_classifier(style: str, seed: int = 0, protocol: Protocol = Protocol
 
 
 def classifier_transfer(style: str, amnist: str | os.PathLike, seed: int = 0, protocol: Protocol = Protocol(),
-                        image_size: int = 40, natural: dict | None = None) -> dict:
+                        image_size: int = 40, natural: dict | None = None, copies: int = 5) -> dict:
     """Trains the classifier on the train split of generated ``style`` digits (``natural``: with
     the natural family's tables overridden) and returns its accuracy on the real a-MNIST 3s and 5s
-    and on generated s-MNIST test digits."""
+    (and on ``copies`` affine copies of each, as ``held_out_transfer`` makes them) and on
+    generated s-MNIST test digits."""
     clf, n_train = protocol_classifier(style, seed, protocol, image_size, natural)
     real, real_labels = amnist_train_digit_images(amnist, image_size)
     smnist = generate_digits(DigitSettings(n_per_digit=200, image_size=image_size, seed=seed + 1))
@@ -68,6 +73,9 @@ def classifier_transfer(style: str, amnist: str | os.PathLike, seed: int = 0, pr
            "smnist_test": float((sm_pred == sm_labels).mean())}
     for d in TRAIN_DIGITS:
         out[f"amnist_{d}"] = float((real_pred[real_labels == d] == d).mean())
+    if copies:
+        moved, moved_labels = amnist_train_digit_images(amnist, image_size, copies)
+        out["amnist_3_5_affine"] = float((predict(clf, moved) == moved_labels).mean())
     # what each real digit and each s-MNIST digit was read as (counts over 0..9): where tuning looks
     out["amnist_read_as"] = {str(d): np.bincount(real_pred[real_labels == d], minlength=10).tolist()
                              for d in TRAIN_DIGITS}
@@ -83,11 +91,11 @@ def affine_copies(images: np.ndarray, index: np.ndarray, copies: int, seed: int 
 
 
 def held_out_transfer(style: str, amnist: str | os.PathLike, seed: int, copies: int = 5,
-                      protocol: Protocol = Protocol(), image_size: int = 40) -> dict:
-    """The ``protocol`` classifier of ``style`` digits on every real a-MNIST digit: the 3s and 5s and
-    the held-out digits, each as originals and as ``copies`` affine copies per image. Accuracies,
-    overall and per digit."""
-    clf, n_train = protocol_classifier(style, seed, protocol, image_size)
+                      protocol: Protocol = Protocol(), image_size: int = 40, natural: dict | None = None) -> dict:
+    """The ``protocol`` classifier of ``style`` digits (``natural``: the natural family's tables
+    overridden) on every real a-MNIST digit: the 3s and 5s and the held-out digits, each as
+    originals and as ``copies`` affine copies per image. Accuracies, overall and per digit."""
+    clf, n_train = protocol_classifier(style, seed, protocol, image_size, natural)
     index, labels, images = read_images(Path(amnist) / "images.npz")
     x = np.stack([source_image(a, image_size) for a in images])
     sets = {"originals": (x, labels), "affine": (affine_copies(x, index, copies), np.repeat(labels, copies))}
