@@ -42,7 +42,9 @@ fi
 # 4. the source tree (without its build products) into ROOT, then build and test there
 rm -rf "$ROOT/src" && mkdir -p "$ROOT/src"
 git -C "$SRC" ls-files -z | (cd "$SRC" && xargs -0 cp --parents -t "$ROOT/src")
-mkdir -p "$ROOT/shared" && { mountpoint -q "$ROOT/shared" || mount --bind "$SRC/../shared" "$ROOT/shared"; }
+# mounted for the run and unmounted after it, so that removing ROOT later cannot reach ../shared
+trap 'for m in shared sys proc; do mountpoint -q "$ROOT/$m" && umount "$ROOT/$m"; done' EXIT
+mkdir -p "$ROOT/shared" && { mountpoint -q "$ROOT/shared" || mount --bind -o ro "$SRC/../shared" "$ROOT/shared"; }
 mountpoint -q "$ROOT/proc" || mount -t proc proc "$ROOT/proc"
 mountpoint -q "$ROOT/sys" || mount -t sysfs sysfs "$ROOT/sys"  # torch reads the CPUs' list there
 # a clean environment: the host's PIP_* settings name its own folders
