@@ -36,12 +36,17 @@ def amnist_train_digit_images(source: str | os.PathLike, image_size: int = 40, c
                               ) -> tuple[np.ndarray, np.ndarray]:
     """The real images of digits 3 and 5 resized as ``gen-data amnist`` does: the originals (no
     augmentation), or with ``copies`` their affine copies instead, image by image."""
+    index, x, labels = _train_digit_originals(source, image_size)
+    if copies:
+        return affine_copies(x, index, copies), np.repeat(labels, copies)
+    return x, labels
+
+
+def _train_digit_originals(source: str | os.PathLike, image_size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(MNIST index, image, label) of the real 3s and 5s, resized as ``gen-data amnist`` does."""
     index, labels, images = read_images(Path(source) / "images.npz")
     keep = np.isin(labels, TRAIN_DIGITS)
-    x = np.stack([source_image(a, image_size) for a in images[keep]])
-    if copies:
-        return affine_copies(x, index[keep], copies), np.repeat(labels[keep], copies).astype(np.int64)
-    return x, labels[keep].astype(np.int64)
+    return index[keep], np.stack([source_image(a, image_size) for a in images[keep]]), labels[keep].astype(np.int64)
 
 
 def protocol_classifier(style: str, seed: int = 0, protocol: Protocol = Protocol(),
@@ -64,7 +69,7 @@ def classifier_transfer(style: str, amnist: str | os.PathLike, seed: int = 0, pr
     (and on ``copies`` affine copies of each, as ``held_out_transfer`` makes them) and on
     generated s-MNIST test digits."""
     clf, n_train = protocol_classifier(style, seed, protocol, image_size, natural)
-    real, real_labels = amnist_train_digit_images(amnist, image_size)
+    index, real, real_labels = _train_digit_originals(amnist, image_size)
     smnist = generate_digits(DigitSettings(n_per_digit=200, image_size=image_size, seed=seed + 1))
     t = smnist.indices("test")
     real_pred, sm_pred, sm_labels = predict(clf, real), predict(clf, smnist.images[t]), smnist.labels[t]
@@ -74,8 +79,8 @@ def classifier_transfer(style: str, amnist: str | os.PathLike, seed: int = 0, pr
     for d in TRAIN_DIGITS:
         out[f"amnist_{d}"] = float((real_pred[real_labels == d] == d).mean())
     if copies:
-        moved, moved_labels = amnist_train_digit_images(amnist, image_size, copies)
-        out["amnist_3_5_affine"] = float((predict(clf, moved) == moved_labels).mean())
+        moved = affine_copies(real, index, copies)  # the same copies as held_out_transfer's
+        out["amnist_3_5_affine"] = float((predict(clf, moved) == np.repeat(real_labels, copies)).mean())
     # what each real digit and each s-MNIST digit was read as (counts over 0..9): where tuning looks
     out["amnist_read_as"] = {str(d): np.bincount(real_pred[real_labels == d], minlength=10).tolist()
                              for d in TRAIN_DIGITS}
