@@ -1,6 +1,7 @@
 // Normalized Gaussian basis of the forcing term (2.4)-(2.5) and its phase derivative.
 #pragma once
 
+#include <algorithm>
 #include <limits>
 #include <vector>
 
@@ -34,24 +35,46 @@ class Basis {
   // Computes what phi(k) and dphi(k) need for the phases x: the loops that use the values one
   // basis function at a time call these instead of eval() and keep no arrays of them.
   void prepare(const V& x, bool derivative) {
+    // Local pointers: stores through r_'s own pointer would make the compiler reload every
+    // member after each store.
+    V* __restrict r = r_.data();
+    const S* __restrict c = c_.data();
+    const S* __restrict h = h_.data();
+    const int n = n_;
     V m0 = V::Constant(-std::numeric_limits<S>::max()), m1 = m0;  // two chains of max()
-    for (int k = 0; k < n_; ++k) {
-      r_[k] = -h_[k] * (x - c_[k]).square();
-      (k % 2 ? m1 : m0) = (k % 2 ? m1 : m0).max(r_[k]);
+    for (int k = 0; k < n; ++k) {
+      r[k] = -h[k] * (x - c[k]).square();
+      (k % 2 ? m1 : m0) = (k % 2 ? m1 : m0).max(r[k]);
     }
     const V m = m0.max(m1);
-    for (int k = 0; k < n_; ++k) {
-      r_[k] -= m;
+    const S cutoff = cutoff_;
+    int lo = n, hi = 0;
+    for (int k = 0; k < n; ++k) {
+      const V t = r[k] - m;
       // Most basis functions are clamped in every lane (about 9 of 25 are not, per phase):
       // they get the clamp's exp without computing it, bit for bit the same value.
-      r_[k] = r_[k].maxCoeff() > -cutoff_ ? exp_nonpositive(V(r_[k].max(-cutoff_))) : floor_;
+      if (t.maxCoeff() > -cutoff) {
+        r[k] = exp_nonpositive(V(t.max(-cutoff)));
+        lo = std::min(lo, k), hi = k + 1;
+      } else {
+        r[k] = floor_;
+      }
     }
-    inv_ = lane_sum(r_.data(), n_).inverse();
+    lo_ = lo, hi_ = hi;
+    // The sums leave out the clamped terms outside the window (each below 2e-22 of the sum).
+    inv_ = lane_sum(r + lo, hi - lo).inverse();
     xs_ = x * inv_;
     if (!derivative) return;
-    for (int k = 0; k < n_; ++k) de_[k] = S(-2) * h_[k] * (x - c_[k]);  // d/dx of the exponent
-    mean_de_ = lane_dot(r_.data(), de_.data(), n_) * inv_;  // d/dx log sum psi
+    V* __restrict de = de_.data();
+    for (int k = lo; k < hi; ++k) de[k] = S(-2) * h[k] * (x - c[k]);  // d/dx of the exponent
+    mean_de_ = lane_dot(r + lo, de + lo, hi - lo) * inv_;  // d/dx log sum psi
   }
+
+  // The window [lo(), hi()) of the prepared phases: every basis function outside it is clamped in
+  // every lane, so its phi_k and d phi_k / dx are below exp(-cutoff) (~2e-22) of the largest
+  // term's and the forcing sums may leave it out (the sensitivity and rollout loops do).
+  int lo() const { return lo_; }
+  int hi() const { return hi_; }
 
   // phi_k(x) of the prepared phases, and d phi_k / dx from it (after prepare(x, true)).
   V phi(int k) const { return xs_ * r_[k]; }
@@ -61,7 +84,9 @@ class Basis {
     prepare(x, dphi_out != nullptr);
     for (int k = 0; k < n_; ++k) {
       phi_out[k] = phi(k);
-      if (dphi_out) dphi_out[k] = dphi(k, phi_out[k]);
+      if (!dphi_out) continue;
+      if (k < lo_ || k >= hi_) de_[k] = S(-2) * h_[k] * (x - c_[k]);  // prepare() left it out
+      dphi_out[k] = dphi(k, phi_out[k]);
     }
   }
 
@@ -72,6 +97,7 @@ class Basis {
   std::vector<S> c_, h_;
   LaneVec<S, W> r_, de_;  // psi_k / max psi (then the exps), d/dx of the exponents
   V inv_, xs_, mean_de_;
+  int lo_ = 0, hi_ = 0;
 };
 
 }  // namespace dmptools

@@ -7,7 +7,7 @@
 #include "lanes.hpp"
 #include "parallel.hpp"
 #include "residual.hpp"
-#include "unit_response.hpp"
+#include "unit_response.hpp"  // unit_response_goal
 #include "dmptools/validate.hpp"
 
 namespace dmptools {
@@ -63,7 +63,7 @@ void rollout_group(const Spec& spec, const S* params, const std::ptrdiff_t* idx,
   for (std::ptrdiff_t i = 0; i < n_steps; ++i) {
     basis.prepare(x, false);
     for (int l = 0; l < d; ++l) f[l] = V::Zero();
-    for (int k = 0; k < N; ++k) {
+    for (int k = basis.lo(); k < basis.hi(); ++k) {
       const V phi = basis.phi(k);
       for (int l = 0; l < d; ++l) f[l] += q.w[l * N + k] * phi;
     }
@@ -87,18 +87,21 @@ void rollout_group(const Spec& spec, const S* params, const std::ptrdiff_t* idx,
 // contributions; the gradient sum_i e_i . dy_i/dp of lane j is written to grad_of(j) (P values)
 // for the first n_valid lanes. Returns the summed loss per lane.
 //
-// Sensitivities (all exact derivatives of the Euler map, since each is advanced with the same
-// explicit step as the state, from quantities of the same step):
-//   U_k, Uz_k d(y_l, z_l)/d w_lk divided by a_l: one pair per basis function, shared by every
-//             dimension (2.43)-(2.45)
+// Every derivative is the exact derivative of the explicit Euler map the state follows:
+//   weights   by the discrete adjoint. With s_i = (y_i, z_i) per dimension, s_{i+1} = A s_i +
+//             (0, step a_l F_i) and A = [[1, step], [-step az bz, 1 - step az]], so
+//             dL/dw_lk = a_l step sum_i lz_{i+1} phi_k(x_i), where (ly, lz)_i = (e_i, 0) + A^T (ly,
+//             lz)_{i+1} runs backwards from (e_{n-1}, 0). This is sum_i e_i U_k,i of the forward
+//             unit responses (2.43)-(2.45) summed in the other order: the backward pass costs d
+//             FMAs per basis function inside the basis window and a step, against a unit
+//             response per basis function (inside the window or not) and step forwards.
 //   G, Gz     d(y_l, z_l)/d g_l from the attractor term only (2.46)-(2.47); the response to
 //             y0 is 1 - G (2.48)-(2.52); in the scaled form both also get +-sum_k w_lk U_k
-//   x_tau, y_tau, z_tau  d(x, y, z)/d tau (2.54)-(2.58)
+//   x_tau, y_tau, z_tau  d(x, y, z)/d tau (2.54)-(2.58), forwards
 //
-// One pass over the basis functions per step does all the per-function work: the gradient
-// contraction with U_k, the forcing terms with phi_k and d phi_k / dx, and the unit responses,
-// so no array of basis values is stored and reloaded. D > 0 fixes the dimensions at compile time
-// (the per-dimension sums then stay in registers); D = 0 takes them from the spec.
+// The forward pass keeps e_i and the basis values phi_k(x_i) inside each step's window
+// (Basis::lo, hi) for the backward pass. D > 0 fixes the dimensions at compile time (the
+// per-dimension sums then stay in registers); D = 0 takes them from the spec.
 template <class S, int W, int D, class Residual, class GradOf>
 Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdiff_t* idx, int n_valid,
                              std::ptrdiff_t n_steps, S dt, Residual&& residual, GradOf&& grad_of) {
@@ -108,36 +111,38 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
   const int d = D > 0 ? D : q.d, N = q.N;
   const V step = q.step, inv_tau = q.inv_tau;
   Basis<S, W> basis(spec);
-  LaneVec<S, W> U(N, V::Zero()), Uz(N, V::Zero()), M(std::size_t(d) * N, V::Zero());
   LaneVec<S, W> y(q.y0), z(d, V::Zero()), y_tau(d, V::Zero()), z_tau(d, V::Zero()), e(d);
   LaneVec<S, W> eG(d, V::Zero()), e_sum(d, V::Zero());
+  // e_i per step, and phi_k(x_i) inside the windows one step after another (at most N a step)
+  LaneVec<S, W> E(std::size_t(n_steps) * d), Phi(std::size_t(n_steps) * N);
+  std::size_t at = 0;
+  std::vector<int> lo(n_steps), hi(n_steps);
   PerDim<S, W, D> f(d), ft(d);  // sum_k w_lk phi_k and sum_k w_lk dphi_k
   V x = V::Ones(), x_tau = V::Zero(), G = V::Zero(), Gz = V::Zero(), e_tau = V::Zero(), loss = V::Zero();
   const V decay = S(1) - ax * step;
   for (std::ptrdiff_t i = 0;; ++i) {
     loss += residual(i, y, e);
     for (int l = 0; l < d; ++l) {
+      E[i * d + l] = e[l];
       eG[l] += G * e[l];
       e_sum[l] += e[l];
       e_tau += e[l] * y_tau[l];
     }
-    if (i + 1 == n_steps) {  // the last sample: its error meets the sensitivities, nothing moves on
-      for (int l = 0; l < d; ++l)
-        for (int k = 0; k < N; ++k) M[l * N + k] += e[l] * U[k];
-      break;
-    }
+    if (i + 1 == n_steps) break;  // the last sample: its error meets the sensitivities, nothing moves on
 
     basis.prepare(x, true);
+    lo[i] = basis.lo(), hi[i] = basis.hi();
     for (int l = 0; l < d; ++l) f[l] = V::Zero(), ft[l] = V::Zero();
-    for (int k = 0; k < N; ++k) {
+    V* __restrict phi_i = Phi.data() + at;  // phi_i[k - lo[i]]: phi_k(x_i)
+    at += std::size_t(hi[i] - lo[i]);
+    for (int k = lo[i]; k < hi[i]; ++k) {
       const V phi = basis.phi(k), dphi = basis.dphi(k, phi);
+      phi_i[k - lo[i]] = phi;
       for (int l = 0; l < d; ++l) {
         const V& w = q.w[l * N + k];
-        M[l * N + k] += e[l] * U[k];  // with the sensitivity of sample i, before it moves on
         f[l] += w * phi;
         ft[l] += w * dphi;
       }
-      unit_response_k(U[k], Uz[k], phi, step, az, bz);  // to w_k: (2.43)-(2.45)
     }
     for (int l = 0; l < d; ++l) {
       const V f_tau = ft[l] * x_tau;
@@ -154,6 +159,25 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
     unit_response_goal(G, Gz, step, az, bz);  // to g: (2.46)-(2.47)
     x *= decay;  // (2.3)
   }
+
+  // Backwards: M_lk = sum_i lz_{l,i+1} phi_k(x_i), times step at the end.
+  LaneVec<S, W> M(std::size_t(d) * N, V::Zero());
+  LaneVec<S, W> ly(d), lz(d, V::Zero());
+  for (int l = 0; l < d; ++l) ly[l] = E[(n_steps - 1) * d + l];
+  const V c_yz = step * (az * bz), c_zz = S(1) - step * az;
+  for (std::ptrdiff_t i = n_steps - 2; i >= 0; --i) {
+    at -= std::size_t(hi[i] - lo[i]);
+    const V* phi = Phi.data() + at;
+    for (int k = lo[i]; k < hi[i]; ++k)
+      for (int l = 0; l < d; ++l) M[l * N + k] += lz[l] * phi[k - lo[i]];
+    for (int l = 0; l < d; ++l) {
+      const V ly_next = E[i * d + l] + ly[l] - c_yz * lz[l];
+      lz[l] = step * ly[l] + c_zz * lz[l];
+      ly[l] = ly_next;
+    }
+  }
+  for (auto& m : M) m *= step;
+
   for (int j = 0; j < n_valid; ++j) {
     S* grad = grad_of(j);
     for (int l = 0; l < d; ++l) {
