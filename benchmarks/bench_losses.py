@@ -138,15 +138,18 @@ def report(title, make_cases, batches, thread_counts, min_time, baseline="autogr
 
 
 # Vector arithmetic instructions per sample-step of the fused loss + gradient (cpp/src/dmp.cpp,
-# basis.hpp, unit_response.hpp), counted in the source for d = 2: per basis function 14 in the
-# basis (exponent, shift, clamp, sum, derivative), 7 in its unit response, 2 d + d in the forcing
-# dot products and the gradient contraction; 22 per exp (reduction, degree-13 polynomial, scale);
-# 26 per dimension besides. The rollout alone: 9 per basis function (no derivative, no
-# sensitivity), 2 per dimension's forcing and 10 per dimension. docs/performance.md derives these.
+# basis.hpp), counted in the source (FMA as one): per basis function 5 (exponent, running max,
+# shift); per basis function inside the window of unclamped ones 10 (clamp, sum, derivative of the
+# exponent and its mean, phi, d phi / dx) and 3 d (the two forcing sums and the backward pass's
+# contraction with the adjoint) besides its exp; 22 per exp (reduction, degree-13 polynomial,
+# scale); 25 per dimension (squared error, the error sums, state and tau sensitivity, adjoint) and 14
+# per step besides. The rollout alone: 5 per basis function, 3 + d per window function besides its
+# exp, 7 per dimension and 4 per step. The window is counted as its fewest, n_exp functions a step
+# (exps_per_step). docs/performance.md derives these.
 def vector_ops(n_basis: int, n_dims: int, n_exp: float, with_grad: bool) -> float:
     if with_grad:
-        return n_basis * (14 + 7 + 3 * n_dims) + 22 * n_exp + 26 * n_dims
-    return n_basis * (9 + n_dims) + 22 * n_exp + 10 * n_dims
+        return 5 * n_basis + n_exp * (10 + 3 * n_dims + 22) + 25 * n_dims + 14
+    return 5 * n_basis + n_exp * (3 + n_dims + 22) + 7 * n_dims + 4
 
 
 def exps_per_step(spec, taus, n_steps: int) -> float:
