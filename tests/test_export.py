@@ -8,6 +8,7 @@ import json
 import cv2
 import numpy as np
 import pytest
+from scipy.interpolate import CubicSpline
 import torch
 from typer.testing import CliRunner
 
@@ -15,7 +16,7 @@ from dmptools import DMP
 from dmptools.cli import app
 from dmptools.digits import DigitSettings, generate_digits
 from dmptools.export.rosbag import BagError, read_bag, write_bag
-from dmptools.export.sheet import LimitError, Limits, Sheet, parse_paper, robot_trajectory
+from dmptools.export.sheet import LimitError, Limits, Sheet, _peaks, parse_paper, robot_trajectory
 from dmptools.training import TrainConfig, load_run, train
 from dmptools.training.pretrained import MAX_BYTES, package_run
 
@@ -102,6 +103,23 @@ def test_a_movement_too_fast_is_slowed_to_the_limits_or_refused():
             Limits(max_speed=bad)
         with pytest.raises(LimitError, match="rate"):
             robot_trajectory(t, y, (40, 40), sheet, rate=bad)
+
+
+def test_a_slowed_movement_meets_the_speed_limit_at_every_rate():
+    # the peak speed is found exactly (the roots of d|v|^2/dt per segment), not on a grid: a
+    # movement slowed to the limit stays within it however densely it is resampled
+    rng = np.random.default_rng(3)
+    t = np.linspace(0, 1, 40)
+    y = 20 + np.cumsum(rng.normal(size=(40, 2)), 0)
+    spline = CubicSpline(t, y, bc_type=((1, np.zeros(2)), "not-a-knot"))
+    dense = np.linalg.norm(spline(np.linspace(0, 1, 400_001), 1), axis=1).max()
+    speed, _ = _peaks(spline, 1.0)
+    assert dense <= speed <= dense * (1 + 1e-6)
+    sheet = Sheet(0.1, 0.1)
+    vmax = robot_trajectory(t, y, (40, 40), sheet).peak_speed / 3
+    for rate in (97.0, 500.0, 1999.0, 10_000.0):
+        slowed = robot_trajectory(t, y, (40, 40), sheet, rate=rate, limits=Limits(max_speed=vmax))
+        assert slowed.peak_speed <= vmax and slowed.peak_speed > 0.99 * vmax
 
 
 def test_a_ros2_bag_reads_back_the_same_samples(tmp_path):
