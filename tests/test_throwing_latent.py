@@ -40,9 +40,12 @@ def test_reproduction_error_is_zero_for_the_original():
 
 def test_latent_experiment_table_3_1(throws, tmp_path):
     # 2,000 epochs: on this small grid (760 training throws) of smoothly varying releases PCA's error
-    # is 0.023 rad, and the autoencoder passes it only after about 1,000 epochs (0.032 rad at 800)
+    # is 0.023 rad, and the autoencoder passes it only after about 1,000 epochs (0.032 rad at 800).
+    # Patience 200: with the default 50 its validation error stalls long enough to stop it at 0.029
+    # rad where NumPy's AVX-512 functions generate the throws (they differ from the AVX2 ones in the
+    # last bits); with 200 it reaches 0.019 there
     res = CliRunner().invoke(app, ["throw-rl", "latent", "--data", str(throws), "--out", str(tmp_path / "lat"),
-                                   "--epochs", "2000"])
+                                   "--epochs", "2000", "--patience", "200"])
     assert res.exit_code == 0, res.output
     table = json.loads((tmp_path / "lat" / "latent.json").read_text())["table_3_1"]
     assert table["ae-tanh"]["mean_rad"] < table["pca"]["mean_rad"]  # the dissertation's ordering (Table 3.1)
