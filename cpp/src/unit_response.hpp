@@ -10,10 +10,11 @@ namespace dmptools {
 // the same step:
 //   U_k' = Uz_k,  Uz_k' = alpha_z (-beta_z U_k - Uz_k) + phi_k     (2.43)-(2.44), (2.62)-(2.64)
 //   G'   = Gz,    Gz'   = alpha_z (beta_z (1 - G) - Gz)            (2.46)-(2.47), (2.65)-(2.66)
-// The DMP sensitivities (dmp.cpp), the trajectory fit (fit.cpp) and the AL-DMP basis matrix
-// (aldmp.cpp) all call this, so their gradients are the exact derivatives of the state's own
-// Euler map; torch_impl.unit_response_step is its twin. T is a lane vector or a scalar lane.
-// One basis function's pair (U_k, Uz_k); loops that fuse other work per basis function call it.
+// The trajectory fit (fit.cpp), the AL-DMP basis matrix (aldmp.cpp) and the DMP goal sensitivity
+// (dmp.cpp, whose weights take the adjoint instead) call this, so their gradients are the exact
+// derivatives of the state's own Euler map; torch_impl.unit_response_step is its twin. T is a
+// lane vector or a scalar lane.
+// One basis function's pair (U_k, Uz_k).
 template <class T, class S>
 inline void unit_response_k(T& U, T& Uz, const T& phi, const T& step, S az, S bz) {
   const T u_next = U + step * Uz;  // computed, not copied: a copy of a lane vector through the
