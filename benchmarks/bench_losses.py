@@ -139,16 +139,17 @@ def report(title, make_cases, batches, thread_counts, min_time, baseline="autogr
 
 # Vector arithmetic instructions per sample-step of the fused loss + gradient (cpp/src/dmp.cpp,
 # basis.hpp), counted in the source (FMA as one): per basis function 5 (exponent, running max,
-# shift); per basis function inside the window of unclamped ones 10 (clamp, sum, derivative of the
+# shift); per basis function inside the window of unclamped ones 9 (clamp, sum, derivative of the
 # exponent and its mean, phi, d phi / dx) and 3 d (the two forcing sums and the backward pass's
 # contraction with the adjoint) besides its exp; 22 per exp (reduction, degree-13 polynomial,
 # scale); 25 per dimension (squared error, the error sums, state and tau sensitivity, adjoint) and 14
 # per step besides. The rollout alone: 5 per basis function, 3 + d per window function besides its
 # exp, 7 per dimension and 4 per step. The window is counted as its fewest, n_exp functions a step
-# (exps_per_step). docs/performance.md derives these.
+# (exps_per_step). Left out: the cross-lane maximum of each basis function's window test and the
+# combining of partial sums, so the bound is optimistic. docs/performance.md derives these.
 def vector_ops(n_basis: int, n_dims: int, n_exp: float, with_grad: bool) -> float:
     if with_grad:
-        return 5 * n_basis + n_exp * (10 + 3 * n_dims + 22) + 25 * n_dims + 14
+        return 5 * n_basis + n_exp * (9 + 3 * n_dims + 22) + 25 * n_dims + 14
     return 5 * n_basis + n_exp * (3 + n_dims + 22) + 7 * n_dims + 4
 
 

@@ -254,3 +254,27 @@ def test_other_dimension_counts_take_the_general_kernel_and_stay_exact(n_dims):
     assert gradcheck(lambda q: ops.dmp_rollout(q, spec, T), (p,), eps=1e-6, atol=1e-6, rtol=1e-5)
     torch.testing.assert_close(ops.dmp_rollout(p, spec, T), ops.dmp_rollout(p, spec, T, backend="torch"),
                                rtol=1e-10, atol=1e-10)
+
+
+@pytest.mark.parametrize("cutoff", [2.0, 5.0, 50.0])
+def test_the_basis_window_leaves_nothing_out_that_counts(cutoff):
+    """The C++ kernels leave out the basis functions clamped in every lane of a group only where
+    all of them together lie below rounding (the default cutoff 50); at a small cutoff the clamped
+    terms count, and the kernels keep them, as the torch implementation does. A sample's result is
+    the same alone and among other samples."""
+    spec = DMP(rbf_cutoff=cutoff)
+    n = 301
+    p = random_dmp_params(spec, 40, n, 21)
+    targets = 10 * torch.randn(40, n, 2, generator=torch.Generator().manual_seed(22), dtype=torch.float64)
+    lengths = torch.full((40,), n)
+    loss_ref, grad_ref = _loss_and_grad(spec, p, targets, lengths, "torch")
+    loss, grad = _loss_and_grad(spec, p, targets, lengths, "cpp")
+    torch.testing.assert_close(loss, loss_ref, rtol=1e-10, atol=0)
+    torch.testing.assert_close(grad, grad_ref, rtol=1e-10, atol=1e-10 * grad_ref.abs().max().item())
+    y = ops.dmp_rollout(p, spec, n, backend="cpp")
+    torch.testing.assert_close(y, ops.dmp_rollout(p, spec, n, backend="torch"), rtol=1e-10, atol=1e-10)
+    alone_loss, alone_grad = _loss_and_grad(spec, p[7:8], targets[7:8], lengths[7:8], "cpp")  # the mean of one
+    per_sample = ops.dmp_trajectory_loss(p, targets, spec, lengths, reduction="none")
+    torch.testing.assert_close(alone_loss, per_sample[7], rtol=1e-12, atol=0)
+    torch.testing.assert_close(alone_grad, 40 * grad[7:8], rtol=1e-12, atol=1e-12 * alone_grad.abs().max().item())
+    torch.testing.assert_close(ops.dmp_rollout(p[7:8], spec, n, backend="cpp"), y[7:8], rtol=1e-12, atol=1e-12)

@@ -96,7 +96,7 @@ void bind(py::module_& m) {
         }
         return grad;
       },
-      doc<S>("dmp_rollout_vjp(spec, params (B, P), dt, grad_y (B, T, d), threads=0) -> (B, P): sum_i grad_y[:, i] . dy_i/dparams by forward sensitivities (2.43)-(2.58)."),
+      doc<S>("dmp_rollout_vjp(spec, params (B, P), dt, grad_y (B, T, d), threads=0) -> (B, P): sum_i grad_y[:, i] . dy_i/dparams: the weights by the discrete adjoint, the rest by forward sensitivities (2.46)-(2.58)."),
       py::arg("spec"), py::arg("params").noconvert(), py::arg("dt"), py::arg("grad_y").noconvert(),
       py::arg("threads") = 0);
 

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <vector>
 
@@ -28,6 +29,7 @@ class Basis {
 
   explicit Basis(const Spec& spec)
       : n_(spec.n_basis()), cutoff_(S(spec.rbf_cutoff)), floor_(exp_nonpositive(V(V::Constant(-cutoff_)))),
+        windowed_(double(n_) * std::exp(-spec.rbf_cutoff) < std::numeric_limits<S>::epsilon() / 4),
         c_(n_), h_(n_), r_(n_), de_(n_) {
     for (int k = 0; k < n_; ++k) c_[k] = S(spec.centers[k]), h_[k] = S(spec.widths[k]);
   }
@@ -60,8 +62,11 @@ class Basis {
         r[k] = floor_;
       }
     }
+    // The whole range where the window may not leave terms out (see windowed_), or where no term
+    // passed the test (non-finite phases: the NaNs then reach every sum, as without a window).
+    if (!windowed_ || hi <= lo) lo = 0, hi = n;
     lo_ = lo, hi_ = hi;
-    // The sums leave out the clamped terms outside the window (each below 2e-22 of the sum).
+    // The sums leave out the clamped terms outside the window (all of them below rounding).
     inv_ = lane_sum(r + lo, hi - lo).inverse();
     xs_ = x * inv_;
     if (!derivative) return;
@@ -71,8 +76,12 @@ class Basis {
   }
 
   // The window [lo(), hi()) of the prepared phases: every basis function outside it is clamped in
-  // every lane, so its phi_k and d phi_k / dx are below exp(-cutoff) (~2e-22) of the largest
-  // term's and the forcing sums may leave it out (the sensitivity and rollout loops do).
+  // every lane, so its psi_k is exp(-cutoff) of the largest term's, and all of them together
+  // below a quarter of S's rounding of the sum (windowed_: at the default cutoff 50, n exp(-50) =
+  // 5e-21 for 25 functions). The sums and the sensitivity and rollout loops leave them out. A
+  // smaller cutoff, where they would count, makes the window the whole range. Which functions
+  // lie in the window depends on the lane group, so a sample's result can differ with its
+  // lane-mates in the last bits (the order of the sums), not more.
   int lo() const { return lo_; }
   int hi() const { return hi_; }
 
@@ -94,6 +103,7 @@ class Basis {
   int n_;
   S cutoff_;
   V floor_;  // exp(-cutoff) in every lane, from the same vector exp as the unclamped terms
+  bool windowed_;  // the clamped terms together lie below rounding: the window may leave them out
   std::vector<S> c_, h_;
   LaneVec<S, W> r_, de_;  // psi_k / max psi (then the exps), d/dx of the exponents
   V inv_, xs_, mean_de_;

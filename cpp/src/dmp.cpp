@@ -113,8 +113,9 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
   Basis<S, W> basis(spec);
   LaneVec<S, W> y(q.y0), z(d, V::Zero()), y_tau(d, V::Zero()), z_tau(d, V::Zero()), e(d);
   LaneVec<S, W> eG(d, V::Zero()), e_sum(d, V::Zero());
-  // e_i per step, and phi_k(x_i) inside the windows one step after another (at most N a step)
-  LaneVec<S, W> E(std::size_t(n_steps) * d), Phi(std::size_t(n_steps) * N);
+  // e_i per step, and phi_k(x_i) inside the windows one step after another (grown as needed: a
+  // window is about half the basis functions at the default cutoff)
+  LaneVec<S, W> E(std::size_t(n_steps) * d), Phi(std::size_t(n_steps) * std::min(N, 16));
   std::size_t at = 0;
   std::vector<int> lo(n_steps), hi(n_steps);
   PerDim<S, W, D> f(d), ft(d);  // sum_k w_lk phi_k and sum_k w_lk dphi_k
@@ -133,6 +134,7 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
     basis.prepare(x, true);
     lo[i] = basis.lo(), hi[i] = basis.hi();
     for (int l = 0; l < d; ++l) f[l] = V::Zero(), ft[l] = V::Zero();
+    if (at + std::size_t(N) > Phi.size()) Phi.resize(std::max(2 * Phi.size(), at + std::size_t(N)));
     V* __restrict phi_i = Phi.data() + at;  // phi_i[k - lo[i]]: phi_k(x_i)
     at += std::size_t(hi[i] - lo[i]);
     for (int k = lo[i]; k < hi[i]; ++k) {

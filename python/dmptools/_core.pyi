@@ -49,10 +49,11 @@ def dmp_rollout(spec: Spec, params: Floats, n_steps: int, dt: float, derivatives
                 threads: int = ...) -> tuple[Floats, Floats, Floats]:
     """(y, dy/dt, d2y/dt2), each (B, n_steps, d)."""
 def dmp_rollout_vjp(spec: Spec, params: Floats, dt: float, grad_y: Floats, threads: int = ...) -> Floats:
-    """(B, P): sum_i grad_y[:, i] . dy_i / dparams, by forward sensitivities (2.43)-(2.58)."""
+    """(B, P): sum_i grad_y[:, i] . dy_i / dparams: the weights by the discrete adjoint, the rest by
+    forward sensitivities (2.46)-(2.58) (docs/math.md)."""
 def dmp_trajectory_loss(spec: Spec, params: Floats, targets: Floats, lengths: Ints, dt: float,
                         with_grad: bool = ..., threads: int = ...) -> tuple[Floats, Floats]:
-    """(loss (B,), grad (B, P)): the trajectory loss (2.36) and its gradient in one pass."""
+    """(loss (B,), grad (B, P)): the trajectory loss (2.36) and its gradient in one call."""
 def aldmp_rollout(spec: Spec, params: Floats, grid: Floats, lengths: Ints, derivatives: bool = ...,
                   threads: int = ...) -> Floats | tuple[Floats, Floats, Floats]:
     """y (B, n, d), or (y, y', y''): the normalized AL-DMP rollout (2.17)-(2.19) on grids (B, n)."""

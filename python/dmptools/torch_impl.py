@@ -120,7 +120,8 @@ def _dmp_euler(spec: DMP, params: torch.Tensor, n_steps: int) -> torch.Tensor:
 
 
 def dmp_rollout_vjp(spec: DMP, params: torch.Tensor, grad_y: torch.Tensor) -> torch.Tensor:
-    """sum_i grad_y[:, i] . dy_i / dparams (B, P), by forward sensitivities (cf. dmp.cpp)."""
+    """sum_i grad_y[:, i] . dy_i / dparams (B, P), by forward sensitivities (dmp.cpp sums the
+    weights' part by the discrete adjoint: the same derivative, docs/math.md)."""
     az, bz, ax, dt = spec.alpha_z, spec.beta_z, spec.alpha_x, spec.dt
     d, N = spec.n_dims, spec.n_basis
     n_steps = grad_y.shape[1]
