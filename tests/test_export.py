@@ -113,7 +113,7 @@ def test_a_slowed_movement_meets_the_speed_limit_at_every_rate():
     y = 20 + np.cumsum(rng.normal(size=(40, 2)), 0)
     spline = CubicSpline(t, y, bc_type=((1, np.zeros(2)), "not-a-knot"))
     dense = np.linalg.norm(spline(np.linspace(0, 1, 400_001), 1), axis=1).max()
-    speed, _ = _peaks(spline, 1.0)
+    speed, _ = _peaks(spline)
     assert dense <= speed <= dense * (1 + 1e-6)
     sheet = Sheet(0.1, 0.1)
     vmax = robot_trajectory(t, y, (40, 40), sheet).peak_speed / 3

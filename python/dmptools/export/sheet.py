@@ -124,24 +124,22 @@ def _to_sheet(y: np.ndarray, page: tuple[int, int], sheet: Sheet) -> tuple[np.nd
     return np.column_stack([x0 + s * y[:, 0], sheet.height - (y0 + s * y[:, 1])]), s
 
 
-def _peaks(spline: CubicSpline, duration: float) -> tuple[float, float]:
-    """Peak speed and acceleration of the spline over [0, duration], exact to rounding, so that a
+def _peaks(spline: CubicSpline) -> tuple[float, float]:
+    """Peak speed and acceleration of the spline over its knots' span, exact to rounding, so that a
     movement slowed to meet a limit meets it at every instant, whatever the output's sampling.
     The speed's square on a segment is a quartic: its peak lies at an end or at a real root of the
     cubic d|v|^2/ds in the segment. The acceleration is piecewise linear: its peak lies on a knot."""
     c, x = spline.c, spline.x  # c (4, segments, d): c0 s^3 + c1 s^2 + c2 s + c3, s from the knot
     a, b, e = 3 * c[0], 2 * c[1], c[2]  # v(s) = a s^2 + b s + e
     cubic = np.stack([(2 * a * a).sum(-1), (3 * a * b).sum(-1), (b * b + 2 * a * e).sum(-1), (b * e).sum(-1)], 1)
-    times = [x, np.array([duration])]
+    times = [x]  # the knots, x[-1] = duration among them
     for i, coef in enumerate(cubic):  # (1/2) d|v|^2/ds, per segment
         # every root's real part: a near-double root may come out complex, and a point of the
         # segment that is no peak only adds a candidate below the peak
         s = np.roots(coef).real
         times.append(x[i] + s[(s > 0) & (s < x[i + 1] - x[i])])
-    t = np.concatenate(times)
-    t = t[(t >= 0) & (t <= duration)]
-    return (float(np.linalg.norm(spline(t, 1), axis=1).max()),
-            float(np.linalg.norm(spline(np.concatenate([x, [duration]]), 2), axis=1).max()))
+    return (float(np.linalg.norm(spline(np.concatenate(times), 1), axis=1).max()),
+            float(np.linalg.norm(spline(x, 2), axis=1).max()))
 
 
 def check_options(sheet: Sheet | None, rate: float | None, limits: Limits) -> None:
@@ -173,7 +171,7 @@ def robot_trajectory(t: np.ndarray, y: np.ndarray, page: tuple[int, int], sheet:
         unit, frame = "px", f"pixels of the {page[0]} x {page[1]} px page, x = column, y = row (down)"
     spline = CubicSpline(t, pos, bc_type=((1, np.zeros(2)), "not-a-knot"))  # a DMP starts at rest
     duration = float(t[-1])
-    speed, accel = _peaks(spline, duration)
+    speed, accel = _peaks(spline)
     k = max(1.0, speed / limits.max_speed if limits.max_speed else 1.0,
             math.sqrt(accel / limits.max_accel) if limits.max_accel else 1.0)
     if k > 1.0:
