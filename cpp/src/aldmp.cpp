@@ -165,7 +165,7 @@ void aldmp_rollout(const Spec& spec, const S* params, std::ptrdiff_t batch, cons
   check_inputs(spec, batch, n_max, lengths);
   check_finite(params, batch, spec.aldmp_n_params(), "params");
   check_grid(grid, batch, n_max, lengths);
-  run_lanes<lane_width<S>()>(batch, lengths, threads, work_per_sample(spec, n_max) / 4,
+  run_lanes<lane_width<S>()>(batch, lengths, nullptr, threads, work_per_sample(spec, n_max) / 4,
                              [&](auto width, const std::ptrdiff_t* idx, int n_valid) {
                                rollout_group<S, decltype(width)::value>(spec, params, grid, n_max, lengths, idx,
                                                                         n_valid, y, dy, ddy);
@@ -181,7 +181,7 @@ void aldmp_rollout_vjp(const Spec& spec, const S* params, std::ptrdiff_t batch, 
   check_grid(grid, batch, n_max, lengths);
   check_finite_padded(grad_y, batch, n_max, spec.n_dims, lengths, "grad_y");
   const int P = spec.aldmp_n_params(), d = spec.n_dims;
-  run_lanes<lane_width<S>()>(batch, lengths, threads, work_per_sample(spec, n_max),
+  run_lanes<lane_width<S>()>(batch, lengths, nullptr, threads, work_per_sample(spec, n_max),
                              [&](auto width, const std::ptrdiff_t* idx, int n_valid) {
     constexpr int W = decltype(width)::value;
     const GivenGradient<S, W> residual{grad_y, n_max, lengths, idx, d};
@@ -201,7 +201,7 @@ void aldmp_path_loss(const Spec& spec, const S* params, std::ptrdiff_t batch, co
   const int P = spec.aldmp_n_params(), d = spec.n_dims;
   std::vector<S> scratch(grad_params ? 0 : std::size_t(batch) * P);
   S* grads = grad_params ? grad_params : scratch.data();
-  run_lanes<lane_width<S>()>(batch, lengths, threads, work_per_sample(spec, n_max),
+  run_lanes<lane_width<S>()>(batch, lengths, nullptr, threads, work_per_sample(spec, n_max),
                              [&](auto width, const std::ptrdiff_t* idx, int n_valid) {
     constexpr int W = decltype(width)::value;
     const SquaredError<S, W> residual(targets, n_max, lengths, idx, d);

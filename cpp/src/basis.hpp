@@ -28,7 +28,9 @@ class Basis {
   using V = Lane<S, W>;
 
   explicit Basis(const Spec& spec)
-      : n_(spec.n_basis()), cutoff_(S(spec.rbf_cutoff)), floor_(exp_nonpositive(V(V::Constant(-cutoff_)))),
+      : n_(spec.n_basis()), cutoff_(S(spec.rbf_cutoff)),
+        lower_(S(std::max(-spec.rbf_cutoff, double(ExpTraits<S>::lowest)))),
+        floor_(exp_from_lowest(V(V::Constant(lower_)))),
         windowed_(double(n_) * std::exp(-spec.rbf_cutoff) < std::numeric_limits<S>::epsilon() / 4),
         c_(n_), h_(n_), r_(n_), de_(n_) {
     for (int k = 0; k < n_; ++k) c_[k] = S(spec.centers[k]), h_[k] = S(spec.widths[k]);
@@ -49,14 +51,14 @@ class Basis {
       (k % 2 ? m1 : m0) = (k % 2 ? m1 : m0).max(r[k]);
     }
     const V m = m0.max(m1);
-    const S cutoff = cutoff_;
+    const S cutoff = cutoff_, lower = lower_;
     int lo = n, hi = 0;
     for (int k = 0; k < n; ++k) {
       const V t = r[k] - m;
       // Most basis functions are clamped in every lane (about 9 of 25 are not, per phase):
       // they get the clamp's exp without computing it, bit for bit the same value.
-      if (t.maxCoeff() > -cutoff) {
-        r[k] = exp_nonpositive(V(t.max(-cutoff)));
+      if (any_above_or_nan(t, -cutoff)) {
+        r[k] = exp_from_lowest(V(t.max(lower)));
         lo = std::min(lo, k), hi = k + 1;
       } else {
         r[k] = floor_;
@@ -102,6 +104,7 @@ class Basis {
  private:
   int n_;
   S cutoff_;
+  S lower_;  // the clamp of the shifted exponents: -cutoff, or exp()'s lowest argument if higher
   V floor_;  // exp(-cutoff) in every lane, from the same vector exp as the unclamped terms
   bool windowed_;  // the clamped terms together lie below rounding: the window may leave them out
   std::vector<S> c_, h_;

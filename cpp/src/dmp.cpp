@@ -201,6 +201,14 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
   return loss;
 }
 
+// The samples' taus: lanes of similar tau share a narrow basis window (see LaneGroups).
+template <class S>
+std::vector<double> taus(const Spec& spec, const S* params, std::ptrdiff_t batch) {
+  std::vector<double> t(batch);
+  for (std::ptrdiff_t b = 0; b < batch; ++b) t[b] = double(params[b * spec.dmp_n_params() + spec.dmp_tau_index()]);
+  return t;
+}
+
 double work_per_sample(const Spec& spec, std::ptrdiff_t n_steps) {
   return double(n_steps) * (12.0 * spec.n_basis() + 8.0 * spec.n_dims * spec.n_basis());
 }
@@ -214,7 +222,8 @@ void dmp_rollout(const Spec& spec, const S* params, std::ptrdiff_t batch, std::p
   check_n_steps(n_steps);
   check_dt(dt);
   check_dmp_params(spec, params, batch);
-  run_lanes<lane_width<S>()>(batch, nullptr, threads, work_per_sample(spec, n_steps) / 4,
+  const std::vector<double> key = taus(spec, params, batch);
+  run_lanes<lane_width<S>()>(batch, nullptr, key.data(), threads, work_per_sample(spec, n_steps) / 4,
                              [&](auto width, const std::ptrdiff_t* idx, int n_valid) {
                                with_dims(spec.n_dims, [&](auto dims) {
                                  rollout_group<S, decltype(width)::value, decltype(dims)::value>(
@@ -232,7 +241,8 @@ void dmp_rollout_vjp(const Spec& spec, const S* params, std::ptrdiff_t batch, st
   check_dmp_params(spec, params, batch);
   check_finite_padded(grad_y, batch, n_steps, spec.n_dims, nullptr, "grad_y");
   const int P = spec.dmp_n_params(), d = spec.n_dims;
-  run_lanes<lane_width<S>()>(batch, nullptr, threads, work_per_sample(spec, n_steps),
+  const std::vector<double> key = taus(spec, params, batch);
+  run_lanes<lane_width<S>()>(batch, nullptr, key.data(), threads, work_per_sample(spec, n_steps),
                              [&](auto width, const std::ptrdiff_t* idx, int n_valid) {
     constexpr int W = decltype(width)::value;
     const GivenGradient<S, W> residual{grad_y, n_steps, nullptr, idx, d};
@@ -255,7 +265,8 @@ void dmp_trajectory_loss(const Spec& spec, const S* params, std::ptrdiff_t batch
   const int P = spec.dmp_n_params(), d = spec.n_dims;
   std::vector<S> scratch(grad_params ? 0 : std::size_t(batch) * P);
   S* grads = grad_params ? grad_params : scratch.data();
-  run_lanes<lane_width<S>()>(batch, lengths, threads, work_per_sample(spec, t_max),
+  const std::vector<double> key = taus(spec, params, batch);
+  run_lanes<lane_width<S>()>(batch, lengths, key.data(), threads, work_per_sample(spec, t_max),
                              [&](auto width, const std::ptrdiff_t* idx, int n_valid) {
     constexpr int W = decltype(width)::value;
     std::ptrdiff_t n = 0;

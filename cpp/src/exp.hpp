@@ -5,8 +5,9 @@
 // split of ln 2), exp(f) by its Taylor polynomial of degree 13 (double; truncation below 1e-17)
 // or 7 (float; below 6e-9), and 2^n built in the exponent bits. n is rounded by the 1.5 * 2^52
 // (2^23) shift, so no rounding instruction is needed and the loop vectorises on every x86-64
-// level (SSE2 included). Arguments below the smallest normal result (-708 / -87) are raised to
-// it: such terms are below exp(-87) of the basis' largest term, far under its rounding.
+// level (SSE2 included). Arguments must be at least the smallest normal result's (-708 / -87):
+// the basis clamps its exponents at -rbf_cutoff or there, whichever is higher (terms below exp(-87)
+// of its largest one lie far under its rounding).
 #pragma once
 
 #include <cstdint>
@@ -59,29 +60,21 @@ inline void exp_clamped(VS& x) {
   x = p * __builtin_bit_cast(VS, scale_bits);
 }
 
-template <class S>
-inline S exp_nonpositive(S x) {
-  using T = ExpTraits<S>;
-  S e = x < S(T::lowest) ? S(T::lowest) : x;
-  exp_clamped<S, S, typename T::Bits>(e);
-  return e;
-}
-
 // W lanes at once in vector types (lowered to the target's registers: four SSE2 or two AVX2
 // operations for 8 doubles), since the bit manipulation of 2^n does not auto-vectorise through
-// Eigen arrays. The clamp is Eigen's (a vector max; the vector-type comparison compiled to
-// scalar code).
+// Eigen arrays. x must be at least ExpTraits<S>::lowest (the basis clamps its exponents higher
+// and so saves the clamp here).
 template <class S, int W>
-inline Lane<S, W> exp_nonpositive(const Lane<S, W>& x) {
+inline Lane<S, W> exp_from_lowest(const Lane<S, W>& x) {
   Lane<S, W> out;
   if constexpr (W == 1) {
-    out[0] = exp_nonpositive(x[0]);
+    out[0] = x[0];
+    exp_clamped<S, S, typename ExpTraits<S>::Bits>(out[0]);
   } else {
     typedef S VS __attribute__((vector_size(sizeof(S) * W)));
     typedef typename ExpTraits<S>::Bits VB __attribute__((vector_size(sizeof(S) * W)));
-    const Lane<S, W> clamped = x.max(S(ExpTraits<S>::lowest));
     VS v;
-    std::memcpy(&v, clamped.data(), sizeof v);
+    std::memcpy(&v, x.data(), sizeof v);
     exp_clamped<S, VS, VB>(v);
     std::memcpy(out.data(), &v, sizeof v);
   }

@@ -5,7 +5,12 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <type_traits>
 #include <vector>
+
+#if defined(__SSE2__)
+#include <immintrin.h>
+#endif
 
 namespace dmptools {
 
@@ -56,6 +61,53 @@ inline V lane_dot(const V* a, const V* b, int n) {
     s0 += a[k] * b[k], s1 += a[k + 1] * b[k + 1], s2 += a[k + 2] * b[k + 2], s3 += a[k + 3] * b[k + 3];
   for (; k < n; ++k) s0 += a[k] * b[k];
   return (s0 + s1) + (s2 + s3);
+}
+
+// Whether some lane of v is above c or NaN: one compare and a mask test per register. The
+// alternative, a cross-lane maximum, costs log2(lanes per register) dependent shuffles and maxima
+// (four for 16 floats) and leaves NaN to the order of the reduction.
+template <class S, int W>
+inline bool any_above_or_nan(const Lane<S, W>& v, S c) {
+  static_assert(std::is_same_v<S, float> || std::is_same_v<S, double>);
+  [[maybe_unused]] constexpr bool f32 = std::is_same_v<S, float>;
+  [[maybe_unused]] const S* p = v.data();
+#if defined(__AVX512F__)
+  if constexpr (W * sizeof(S) % 64 == 0) {
+    unsigned m = 0;
+    for (int r = 0; r < int(W * sizeof(S) / 64); ++r) {
+      if constexpr (f32)
+        m |= _mm512_cmp_ps_mask(_mm512_loadu_ps(p + 16 * r), _mm512_set1_ps(c), _CMP_NLE_UQ);
+      else
+        m |= _mm512_cmp_pd_mask(_mm512_loadu_pd(p + 8 * r), _mm512_set1_pd(c), _CMP_NLE_UQ);
+    }
+    return m != 0;
+  }
+#endif
+#if defined(__AVX__)
+  if constexpr (W * sizeof(S) % 32 == 0) {
+    int m = 0;
+    for (int r = 0; r < int(W * sizeof(S) / 32); ++r) {
+      if constexpr (f32)
+        m |= _mm256_movemask_ps(_mm256_cmp_ps(_mm256_loadu_ps(p + 8 * r), _mm256_set1_ps(c), _CMP_NLE_UQ));
+      else
+        m |= _mm256_movemask_pd(_mm256_cmp_pd(_mm256_loadu_pd(p + 4 * r), _mm256_set1_pd(c), _CMP_NLE_UQ));
+    }
+    return m != 0;
+  }
+#endif
+#if defined(__SSE2__)
+  if constexpr (W * sizeof(S) % 16 == 0) {
+    int m = 0;
+    for (int r = 0; r < int(W * sizeof(S) / 16); ++r) {
+      if constexpr (f32)
+        m |= _mm_movemask_ps(_mm_cmpnle_ps(_mm_loadu_ps(p + 4 * r), _mm_set1_ps(c)));
+      else
+        m |= _mm_movemask_pd(_mm_cmpnle_pd(_mm_loadu_pd(p + 2 * r), _mm_set1_pd(c)));
+    }
+    return m != 0;
+  }
+#endif
+  return !(v <= c).all();
 }
 
 }  // namespace dmptools

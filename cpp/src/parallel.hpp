@@ -56,19 +56,24 @@ void parallel_for(std::ptrdiff_t n, int threads, F&& fn) {
   if (errors[first]) std::rethrow_exception(errors[first]);
 }
 
-// Samples grouped W at a time, longest first, so that lanes of a group have similar lengths.
-// Lanes past the end of the batch repeat the group's last sample; their results are dropped.
+// Samples grouped W at a time, longest first and, among equal lengths, in the order of `key` (the
+// DMP kernels give tau), so that lanes of a group have similar lengths and, with tau, similar
+// phases: the group's basis window, the union of its lanes' (basis.hpp), then stays narrow
+// (10.0 instead of 12.6 of 25 basis functions for 32 lanes of the benchmark's taus). Lanes past
+// the end of the batch repeat the group's last sample; their results are dropped.
 struct LaneGroups {
   std::vector<std::ptrdiff_t> order;  // sample index per slot, size n_groups * W
   std::vector<int> valid;             // real lanes per group
   std::ptrdiff_t n_groups = 0;
 
-  LaneGroups(std::ptrdiff_t batch, int W, const std::int64_t* lengths = nullptr) {
+  LaneGroups(std::ptrdiff_t batch, int W, const std::int64_t* lengths = nullptr, const double* key = nullptr) {
     std::vector<std::ptrdiff_t> idx(batch);
     std::iota(idx.begin(), idx.end(), 0);
-    if (lengths)
-      std::stable_sort(idx.begin(), idx.end(),
-                       [&](std::ptrdiff_t a, std::ptrdiff_t b) { return lengths[a] > lengths[b]; });
+    if (lengths || key)
+      std::stable_sort(idx.begin(), idx.end(), [&](std::ptrdiff_t a, std::ptrdiff_t b) {
+        if (lengths && lengths[a] != lengths[b]) return lengths[a] > lengths[b];
+        return key && key[a] < key[b];
+      });
     n_groups = (batch + W - 1) / W;
     order.resize(n_groups * W);
     valid.resize(n_groups);
@@ -83,10 +88,11 @@ struct LaneGroups {
 // Runs kernel(width, idx, n_valid) over the batch: full groups of W lanes, and a short tail either
 // as one padded group or, when it would fill at most half of one, one sample at a time
 // (width 1), so that small batches do not pay for W lanes. `width` is a std::integral_constant.
+// lengths and key (either may be null) order the samples into groups, see LaneGroups.
 template <int W, class Kernel>
-void run_lanes(std::ptrdiff_t batch, const std::int64_t* lengths, int threads, double work_per_sample,
-               Kernel&& kernel) {
-  const LaneGroups groups(batch, W, lengths);
+void run_lanes(std::ptrdiff_t batch, const std::int64_t* lengths, const double* key, int threads,
+               double work_per_sample, Kernel&& kernel) {
+  const LaneGroups groups(batch, W, lengths, key);
   const std::ptrdiff_t full = batch / W, rest = batch % W;
   const bool pad_tail = rest * 2 > W;
   const std::ptrdiff_t n_tasks = full + (pad_tail ? 1 : rest);
