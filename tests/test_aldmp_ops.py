@@ -177,3 +177,24 @@ def test_lengths_one_and_two_and_repeated_grid_points():
     y0 = spec.layout["y0"]
     torch.testing.assert_close(loss, 0.5 * ((p[0, y0] - targets[0, 0]) ** 2).sum())
     assert q.grad[0, : y0.start].abs().max() == 0 and q.grad[0, y0.stop :].abs().max() == 0
+
+
+@pytest.mark.parametrize("shared", [True, False])
+@pytest.mark.parametrize("reduction", ["mean", "sum"])
+def test_the_fused_reduction_equals_reducing_each_sample(reduction, shared):
+    """The C++ path losses reduce inside their op: value and gradient equal those of the
+    per-sample losses reduced by torch, to the last bit."""
+    p = random_aldmp_params(SPEC, 3, 5)
+    grid = random_grids(1, N_MAX, [N_MAX], 5)[0] if shared else random_grids(3, N_MAX, LENGTHS, 5)
+    lengths = None if shared else LENGTHS
+    targets = torch.randn(3, N_MAX, 2, generator=torch.Generator().manual_seed(6), dtype=torch.float64)
+    reduce = torch.mean if reduction == "mean" else torch.sum
+    q1, q2 = p.clone().requires_grad_(), p.clone().requires_grad_()
+    fused = ops.aldmp_path_loss(q1, targets, grid, SPEC, lengths, reduction=reduction, backend="cpp")
+    by_torch = reduce(ops.aldmp_path_loss(q2, targets, grid, SPEC, lengths, reduction="none", backend="cpp"))
+    (2 * fused).backward()
+    (2 * by_torch).backward()
+    assert fused.shape == () and torch.equal(fused, by_torch)
+    assert torch.equal(q1.grad, q2.grad)
+    with pytest.raises(ValueError, match="reduction must be"):
+        ops.aldmp_path_loss(p, targets, grid, SPEC, lengths, reduction="avg", backend="cpp")

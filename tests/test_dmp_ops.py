@@ -278,3 +278,54 @@ def test_the_basis_window_leaves_nothing_out_that_counts(cutoff):
     torch.testing.assert_close(alone_loss, per_sample[7], rtol=1e-12, atol=0)
     torch.testing.assert_close(alone_grad, 40 * grad[7:8], rtol=1e-12, atol=1e-12 * alone_grad.abs().max().item())
     torch.testing.assert_close(ops.dmp_rollout(p[7:8], spec, n, backend="cpp"), y[7:8], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("reduction", ["mean", "sum"])
+def test_the_fused_reduction_equals_reducing_each_sample(reduction, scale_forcing):
+    """The C++ loss reduces over the batch inside its op (no graph node of its own): value and
+    gradient equal those of its per-sample losses reduced by torch, to the last bit, and gradcheck
+    holds through it."""
+    spec = small_spec(scale_forcing)
+    p = random_dmp_params(spec, 5, T, 11)
+    targets = 10 * torch.randn(5, T, 2, generator=torch.Generator().manual_seed(12), dtype=torch.float64)
+    lengths = torch.tensor([T, 33, 20, 9, 1])
+    reduce = torch.mean if reduction == "mean" else torch.sum
+    q1, q2 = p.clone().requires_grad_(), p.clone().requires_grad_()
+    fused = ops.dmp_trajectory_loss(q1, targets, spec, lengths, reduction=reduction)
+    by_torch = reduce(ops.dmp_trajectory_loss(q2, targets, spec, lengths, reduction="none"))
+    (3 * fused).backward()
+    (3 * by_torch).backward()
+    assert fused.shape == () and torch.equal(fused, by_torch)
+    assert torch.equal(q1.grad, q2.grad)
+    f = lambda q: ops.dmp_trajectory_loss(q, targets, spec, lengths, reduction=reduction, backend="cpp")
+    assert gradcheck(f, (p.clone().requires_grad_(),), eps=1e-6, atol=1e-6, rtol=1e-5)
+
+
+@pytest.mark.parametrize("backend", ["cpp", "torch"])
+def test_an_unknown_reduction_is_refused(backend):
+    spec = small_spec(False)
+    p = random_dmp_params(spec, 2, T, 0)
+    with pytest.raises(ValueError, match="reduction must be 'mean', 'sum' or 'none', got 'avg'"):
+        ops.dmp_trajectory_loss(p, torch.zeros(2, T, 2, dtype=torch.float64), spec, reduction="avg", backend=backend)
+
+
+def test_a_diverging_lane_mate_leaves_the_other_samples_as_they_are():
+    """A sample whose phase overflows (tau far below the Euler limit) makes its lanes NaN; the
+    window test then takes every basis function for its group, so the other samples of the batch
+    keep their results (to rounding: their window and lane-mates change), and only the diverging
+    sample is non-finite."""
+    spec = DMP()
+    n = 200
+    p = random_dmp_params(spec, 40, n, 31).numpy()
+    bad = p.copy()
+    bad[7, spec.tau_index] = 1e-6
+    targets = 10 * np.random.default_rng(32).standard_normal((40, n, 2))
+    lengths = np.full(40, n)
+    y_ref, y = (_core.dmp_rollout(spec.core, q, n, spec.dt, False, 1) for q in (p, bad))
+    loss_ref, grad_ref = _core.dmp_trajectory_loss(spec.core, p, targets, lengths, spec.dt, True, 1)
+    loss, grad = _core.dmp_trajectory_loss(spec.core, bad, targets, lengths, spec.dt, True, 1)
+    ok = np.arange(40) != 7
+    assert not np.isfinite(y[7]).all() and not np.isfinite(loss[7])
+    np.testing.assert_allclose(y[ok], y_ref[ok], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(loss[ok], loss_ref[ok], rtol=1e-12)
+    np.testing.assert_allclose(grad[ok], grad_ref[ok], rtol=1e-10, atol=1e-10 * np.abs(grad_ref).max())

@@ -75,9 +75,12 @@ def _check_diverged(values: torch.Tensor, params: torch.Tensor, spec: DMP, n_ste
     """Finite inputs (checked before) and a non-finite rollout or loss: the explicit Euler
     integration diverged, an error naming the sample, as :meth:`DMP.rollout` raises."""
     with torch.no_grad():
-        ok = torch.isfinite(values.reshape(values.shape[0], -1)).all(1)
+        if values.device.type == "cpu":  # numpy: a few microseconds, a tenth of torch's
+            ok = np.isfinite(values.detach().reshape(values.shape[0], -1).numpy()).all(1)
+        else:
+            ok = torch.isfinite(values.reshape(values.shape[0], -1)).all(1).cpu().numpy()
         if not ok.all():
-            b = int((~ok).nonzero()[0])
+            b = int(np.flatnonzero(~ok)[0])
             raise spec.diverged(b, float(params[b, spec.tau_index]), n_steps)
 
 
@@ -128,14 +131,16 @@ def _check_targets(targets: torch.Tensor, batch: int, n_dims: int, name: str = "
         raise ValueError(f"{name} must have shape ({batch}, T, {n_dims}), got {tuple(targets.shape)}")
 
 
+def _check_reduction(reduction: str) -> None:
+    if reduction not in ("mean", "sum", "none"):
+        raise ValueError(f"reduction must be 'mean', 'sum' or 'none', got {reduction!r}")
+
+
 def _reduce(losses: torch.Tensor, reduction: str) -> torch.Tensor:
+    _check_reduction(reduction)
     if reduction == "mean":
         return losses.mean()
-    if reduction == "sum":
-        return losses.sum()
-    if reduction == "none":
-        return losses
-    raise ValueError(f"reduction must be 'mean', 'sum' or 'none', got {reduction!r}")
+    return losses.sum() if reduction == "sum" else losses
 
 
 def _masked_half_mse(y: torch.Tensor, targets: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
@@ -146,21 +151,29 @@ def _masked_half_mse(y: torch.Tensor, targets: torch.Tensor, lengths: torch.Tens
 
 
 class _FusedLoss(torch.autograd.Function):
-    """Base of the fused C++ losses: the forward computes E_b and dE_b/dparams in one pass and
-    keeps only the gradient; the backward scales it by dL/dE_b."""
+    """Base of the fused C++ losses: the forward computes E_b and dE_b/dparams in one pass, keeps
+    only the gradient and reduces over b itself (a graph node of its own would cost more than the
+    reduction at small batches); the backward scales the gradient by dL/dE_b."""
 
     @staticmethod
-    def _keep(ctx, loss_and_grad, n_inputs: int) -> torch.Tensor:
+    def _keep(ctx, loss_and_grad, n_inputs: int, reduction: str, diverged=None) -> torch.Tensor:
+        """``diverged(b)``, if given, is the error for a non-finite loss of sample b."""
         loss, grad = loss_and_grad
+        if diverged is not None and not np.isfinite(loss).all():
+            raise diverged(int(np.flatnonzero(~np.isfinite(loss))[0]))
         ctx.save_for_backward(torch.from_numpy(grad))
-        ctx.n_inputs = n_inputs
-        return torch.from_numpy(loss)
+        ctx.n_inputs, ctx.reduction = n_inputs, reduction
+        return _reduce(torch.from_numpy(loss), reduction)
 
     @staticmethod
     @once_differentiable
-    def backward(ctx, grad_loss):
+    def backward(ctx, grad_out):
         (grad,) = ctx.saved_tensors
-        return (grad_loss[:, None] * grad,) + (None,) * (ctx.n_inputs - 1)
+        if ctx.reduction == "none":
+            g = grad_out[:, None] * grad
+        else:  # dL/dE_b is the same for every b: grad_out, over B for the mean
+            g = grad * (grad_out / grad.shape[0] if ctx.reduction == "mean" else grad_out)
+        return (g,) + (None,) * (ctx.n_inputs - 1)
 
 
 # ---------------------------------------------------------------- DMP ---------------------------
@@ -197,9 +210,10 @@ class _DMPRolloutTorch(torch.autograd.Function):
 
 class _DMPTrajectoryLossCpp(_FusedLoss):
     @staticmethod
-    def forward(ctx, params, targets, lengths, spec):
+    def forward(ctx, params, targets, lengths, spec, reduction):
         return _FusedLoss._keep(ctx, _core.dmp_trajectory_loss(
-            spec.core, _np(params), _np(targets), _np(lengths), spec.dt, True, _threads()), 4)
+            spec.core, _np(params), _np(targets), _np(lengths), spec.dt, True, _threads()), 5, reduction,
+            lambda b: spec.diverged(b, float(params[b, spec.tau_index]), targets.shape[1]))
 
 
 @_float32_for_half(cast_back=True)
@@ -231,13 +245,13 @@ def dmp_trajectory_loss(
     _check_targets(targets, params.shape[0], spec.n_dims)
     targets = targets.to(params.dtype)
     lengths = _lengths(lengths, params.shape[0], targets.shape[1])
-    if _use_cpp(backend, params, targets):
-        losses = _DMPTrajectoryLossCpp.apply(params, targets, lengths, spec)
-    else:
-        _check_values_torch(params, spec.tau_index)
-        _check_finite_targets(targets, lengths)
-        y = _DMPRolloutTorch.apply(params, spec, targets.shape[1])
-        losses = _masked_half_mse(y, targets, lengths)
+    _check_reduction(reduction)
+    if _use_cpp(backend, params, targets):  # reduces and checks divergence in the fused op
+        return _DMPTrajectoryLossCpp.apply(params, targets, lengths, spec, reduction)
+    _check_values_torch(params, spec.tau_index)
+    _check_finite_targets(targets, lengths)
+    y = _DMPRolloutTorch.apply(params, spec, targets.shape[1])
+    losses = _masked_half_mse(y, targets, lengths)
     _check_diverged(losses, params, spec, targets.shape[1])
     return _reduce(losses, reduction)
 
@@ -288,16 +302,16 @@ class _ALDMPRolloutTorch(torch.autograd.Function):
 
 class _ALDMPPathLossCpp(_FusedLoss):
     @staticmethod
-    def forward(ctx, params, grid, lengths, targets, spec):
+    def forward(ctx, params, grid, lengths, targets, spec, reduction):
         return _FusedLoss._keep(ctx, _core.aldmp_path_loss(
-            spec.core, _np(params), _np(grid), _np(lengths), _np(targets), True, _threads()), 5)
+            spec.core, _np(params), _np(grid), _np(lengths), _np(targets), True, _threads()), 6, reduction)
 
 
 class _ALDMPPathLossSharedCpp(_FusedLoss):
     @staticmethod
-    def forward(ctx, params, basis_matrix, targets, spec):
+    def forward(ctx, params, basis_matrix, targets, spec, reduction):
         return _FusedLoss._keep(ctx, _core.aldmp_path_loss_shared(
-            spec.core, _np(params), _np(basis_matrix), _np(targets), True, _threads()), 4)
+            spec.core, _np(params), _np(basis_matrix), _np(targets), True, _threads()), 5, reduction)
 
 
 def _mask(lengths: torch.Tensor, n: int, like: torch.Tensor) -> torch.Tensor:
@@ -385,6 +399,7 @@ def aldmp_path_loss(params: torch.Tensor, targets: torch.Tensor, grid: torch.Ten
     _check_params(params, spec.n_params)
     _check_targets(targets, params.shape[0], spec.n_dims)
     _check_not_differentiable(grid, "grid")
+    _check_reduction(reduction)
     grid = torch.as_tensor(grid)
     if grid.numel() == 0:
         raise ValueError(f"grid is empty (shape {tuple(grid.shape)}): the path loss needs at least one point")
@@ -394,7 +409,7 @@ def aldmp_path_loss(params: torch.Tensor, targets: torch.Tensor, grid: torch.Ten
             raise ValueError(f"grid has {grid.shape[0]} points but targets have {targets.shape[1]}")
         if _use_cpp(backend, params, targets):
             A = _basis_matrix(grid.to(params.dtype), spec, backend)
-            losses = _ALDMPPathLossSharedCpp.apply(params, A, targets, spec)
+            return _ALDMPPathLossSharedCpp.apply(params, A, targets, spec, reduction)
         else:
             _check_finite_targets(targets, torch.full((targets.shape[0],), targets.shape[1]))
             y = aldmp_rollout(params, grid, spec, backend=backend)
@@ -406,7 +421,7 @@ def aldmp_path_loss(params: torch.Tensor, targets: torch.Tensor, grid: torch.Ten
     if targets.shape[1] != grid.shape[1]:
         raise ValueError(f"targets have {targets.shape[1]} points per sample but grid has {grid.shape[1]}")
     if _use_cpp(backend, params, grid, targets):
-        losses = _ALDMPPathLossCpp.apply(params, grid, lengths, targets, spec)
+        return _ALDMPPathLossCpp.apply(params, grid, lengths, targets, spec, reduction)
     else:
         _check_finite_targets(targets, lengths)
         y = aldmp_rollout(params, grid, spec, lengths=lengths, backend="torch")
