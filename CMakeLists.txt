@@ -38,7 +38,8 @@ set_target_properties(dmptools_bindings PROPERTIES POSITION_INDEPENDENT_CODE ON 
 
 # One extension module: the kernels compiled with `flags`, named `module`, reporting `level`.
 function(dmptools_core module level)
-  add_library(${module}_kernels OBJECT cpp/src/dmp.cpp cpp/src/aldmp.cpp cpp/src/fit.cpp cpp/src/dtw.cpp)
+  add_library(${module}_kernels OBJECT cpp/src/dmp.cpp cpp/src/aldmp.cpp cpp/src/fit.cpp cpp/src/dtw.cpp
+                                     cpp/src/peak.cpp)
   target_include_directories(${module}_kernels PRIVATE cpp/include)
   target_link_libraries(${module}_kernels PRIVATE Eigen3::Eigen)
   # -fno-math-errno: sqrt without an errno check vectorises (no kernel reads errno)

@@ -19,7 +19,7 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
 
-from bench_losses import FP_PIPES, LANES, cpu_ghz  # the same levels, lanes and clock as the loss benchmark
+from bench_losses import FP_PIPES, cpu_ghz, fma_rate  # the same clock and FMA rate as the loss benchmark
 from dmptools import _core
 from dmptools.evaluation import dtw_distances
 
@@ -81,11 +81,13 @@ def main() -> None:
         rows.append((threads, t_ours, t_ref))
         err = np.abs(ours - ref).max() / np.abs(ref).max()
         assert err < 1e-12, f"dmptools and dtaidistance disagree: relative {err:.1e}"
-    ghz, lanes = cpu_ghz(), LANES.get(_core.kernel_level, (None,))[0]
-    bound = f"{OPS_PER_CELL / (lanes * FP_PIPES * ghz):.2f} ns / cell" if ghz and lanes else "unknown"
+    ghz, lanes, rate = cpu_ghz(), _core.lanes_per_register["float64"], fma_rate(_core, False, 0.3)
+    bound = f"{OPS_PER_CELL / (lanes * rate):.2f} ns / cell at the measured {rate:.2f} vector FMAs / ns"
+    if ghz:
+        bound += f", {OPS_PER_CELL / (lanes * FP_PIPES * ghz):.2f} at {ghz:.2f} GHz x {FP_PIPES} pipes"
     print(f"{args.pairs} pairs, {cells / args.pairs:,.0f} cells per pair on average, Euclidean cost, full table; "
           f"results agree to 1e-12 relative; kernels {_core.kernel_level}, arithmetic bound {bound} "
-          f"({OPS_PER_CELL} vector ops a cell, {lanes} lanes x {FP_PIPES} pipes)\n")
+          f"({OPS_PER_CELL} vector ops a cell, {lanes} lanes a register)\n")
     print("| threads | dmptools s | dtaidistance s | dmptools ns / cell | speed-up |\n|---|---|---|---|---|")
     for threads, t_ours, t_ref in rows:
         print(f"| {threads} | {t_ours:.3f} | {t_ref:.3f} | {1e9 * t_ours * threads / cells:.2f} "

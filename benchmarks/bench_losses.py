@@ -40,6 +40,30 @@ def timed(fn, min_time: float, min_reps: int = 5) -> float:
     return min(times)
 
 
+def timed_together(fns: dict, min_time: float, min_rounds: int = 5, slice_s: float = 0.02) -> dict:
+    """Best of repeated runs of each function, taken in turn: each round calls every function for
+    about slice_s seconds (at least once), so that a machine whose speed drifts over seconds (a
+    shared host's does) slows all of them alike and the in-run ratios stay fair. Rounds go on until
+    each function has had min_time seconds of calls."""
+    reps = {}
+    for name, fn in fns.items():  # warm-up, and calls per round
+        t0 = time.perf_counter()
+        fn()
+        reps[name] = max(1, round(slice_s / max(time.perf_counter() - t0, 1e-9)))
+    best = dict.fromkeys(fns, float("inf"))
+    spent = dict.fromkeys(fns, 0.0)
+    rounds = 0
+    while rounds < min_rounds or min(spent.values()) < min_time:
+        for name, fn in fns.items():
+            for _ in range(reps[name]):
+                t0 = time.perf_counter()
+                fn()
+                dt = time.perf_counter() - t0
+                best[name], spent[name] = min(best[name], dt), spent[name] + dt
+        rounds += 1
+    return best
+
+
 def saved_bytes_per_sample(fn, batch: int) -> float:
     """Bytes of the tensors autograd keeps for backward (distinct storages), per sample."""
     seen: dict[int, int] = {}
@@ -127,7 +151,7 @@ def report(title, make_cases, batches, thread_counts, min_time, baseline="autogr
             torch.set_num_threads(threads)
             for batch in batches:
                 cases = make_cases(batch, dtype)
-                times = {name: timed(go, min_time) for name, (go, _) in cases.items()}
+                times = timed_together({name: go for name, (go, _) in cases.items()}, min_time)
                 base = times[baseline]
                 for name, (_, fwd) in cases.items():
                     kept = saved_bytes_per_sample(fwd, batch)
@@ -138,19 +162,23 @@ def report(title, make_cases, batches, thread_counts, min_time, baseline="autogr
 
 
 # Vector arithmetic instructions per sample-step of the fused loss + gradient (cpp/src/dmp.cpp,
-# basis.hpp), counted in the source (FMA as one): per basis function 5 (exponent, running max,
-# shift); per basis function inside the window of unclamped ones 9 (clamp, sum, derivative of the
-# exponent and its mean, phi, d phi / dx) and 3 d (the two forcing sums and the backward pass's
-# contraction with the adjoint) besides its exp; 22 per exp (reduction, degree-13 polynomial,
-# scale); 25 per dimension (squared error, the error sums, state and tau sensitivity, adjoint) and 14
-# per step besides. The rollout alone: 5 per basis function, 3 + d per window function besides its
-# exp, 7 per dimension and 4 per step. The window is counted as its fewest, n_exp functions a step
-# (exps_per_step). Left out: the cross-lane maximum of each basis function's window test and the
+# basis.hpp, exp.hpp), counted in the source (FMA as one): per basis function 6 (exponent, running
+# max, shift, the window test's compare); per basis function inside the window of unclamped ones 9
+# (clamp, sum, derivative of the exponent and its mean, phi, d phi / dx) and 3 d (the two forcing
+# sums and the backward pass's contraction with the adjoint) besides its exp; per exp 7 + the
+# polynomial's degree (reduction, Horner, scale: 20 in float64, 14 in float32, as compiled); 25 per
+# dimension (squared error, the error sums, state and tau sensitivity, adjoint) and 14 per step
+# besides. The rollout alone: 6 per basis function, 3 + d per window function besides its exp, 7
+# per dimension and 4 per step. The window is counted as its fewest, n_exp functions a step
+# (exps_per_step). Left out: the mask tests of the window (mask and integer units) and the
 # combining of partial sums, so the bound is optimistic. docs/performance.md derives these.
-def vector_ops(n_basis: int, n_dims: int, n_exp: float, with_grad: bool) -> float:
+EXP_OPS = {torch.float64: 20, torch.float32: 14}
+
+
+def vector_ops(n_basis: int, n_dims: int, n_exp: float, with_grad: bool, exp_ops: int) -> float:
     if with_grad:
-        return 5 * n_basis + n_exp * (9 + 3 * n_dims + 22) + 25 * n_dims + 14
-    return 5 * n_basis + n_exp * (3 + n_dims + 22) + 7 * n_dims + 4
+        return 6 * n_basis + n_exp * (9 + 3 * n_dims + exp_ops) + 25 * n_dims + 14
+    return 6 * n_basis + n_exp * (3 + n_dims + exp_ops) + 7 * n_dims + 4
 
 
 def exps_per_step(spec, taus, n_steps: int) -> float:
@@ -173,36 +201,51 @@ def cpu_ghz() -> float | None:
         return None
 
 
-# Lanes of one vector register per level and dtype; every level is assumed to issue two vector
-# FP operations per cycle (two FMA / add pipes: Skylake-SP to Sapphire Rapids, Zen 2 to Zen 4).
-LANES = {"baseline": (2, 4), "x86-64-v2": (2, 4), "x86-64-v3": (4, 8), "x86-64-v4": (8, 16)}
+# Every level is assumed to issue two vector FP operations per cycle (two FMA / add pipes:
+# Skylake-SP to Sapphire Rapids, Zen 2 to Zen 5) for the nominal bound.
 FP_PIPES = 2
+
+
+def fma_rate(core, float32: bool, min_time: float) -> float:
+    """Vector FMAs per nanosecond this core issues now, one register of the level's width each
+    (independent chains, best of repeats as the kernels are timed): the measured peak that the
+    arithmetic bound is also stated against, since a shared or throttled core runs below its
+    reported clock."""
+    n = 100_000
+    t = timed(functools.partial(core.fma_peak, n, float32), min_time)
+    return n * core.fma_peak_chains / (t * 1e9)
 
 
 def kernel_report(min_time: float) -> None:
     """The C++ core called directly (no torch): ns per sample and integration step, batch 128, one
-    thread, against the arithmetic bound of the kernel's level."""
+    thread, against the arithmetic bound of the kernel's level: at the FMA rate measured in the same
+    run, and at the nominal clock x FP_PIPES."""
     from dmptools import _core
 
     ghz = cpu_ghz()
     print(f"\n### C++ kernel alone (batch 128, T = {T}, one thread; level {_core.kernel_level}, "
-          f"{f'{ghz:.2f} GHz' if ghz else 'clock unknown'})\n")
-    for i, dtype in enumerate((torch.float64, torch.float32)):
+          f"{f'{ghz:.2f} GHz nominal' if ghz else 'clock unknown'})\n")
+    for dtype in (torch.float64, torch.float32):
+        name = str(dtype)[6:]
         spec, params, targets = dmp_inputs(128, dtype)
         p, t = params.numpy(), targets.numpy()
         lengths = torch.full((128,), T).numpy()
+        rate = fma_rate(_core, dtype == torch.float32, min_time)
         loss = timed(functools.partial(_core.dmp_trajectory_loss, spec.core, p, t, lengths, spec.dt, True, 1), min_time)
         roll = timed(functools.partial(_core.dmp_rollout, spec.core, p, T, spec.dt, False, 1), min_time)
         per = 1e9 / (128 * T)
-        line = (f"{str(dtype)[6:]}: trajectory loss + gradient {loss * per:.0f} ns, "
-                f"rollout {roll * per:.0f} ns per sample-step")
-        lanes = LANES.get(_core.kernel_level, (None, None))[i]
-        if ghz and lanes:
-            n_exp = exps_per_step(spec, params[:, spec.n_dims * spec.n_basis].double().numpy(), T)
-            b_loss, b_roll = (vector_ops(spec.n_basis, spec.n_dims, n_exp, g) / (lanes * FP_PIPES * ghz)
-                              for g in (True, False))
-            line += (f"; bound {b_loss:.0f} / {b_roll:.0f} ns ({lanes} lanes x {FP_PIPES} pipes, "
-                     f"{n_exp:.1f} exps a step): {loss * per / b_loss:.1f}x / {roll * per / b_roll:.1f}x it")
+        lanes = _core.lanes_per_register[name]
+        n_exp = exps_per_step(spec, params[:, spec.n_dims * spec.n_basis].double().numpy(), T)
+        ops = [vector_ops(spec.n_basis, spec.n_dims, n_exp, g, EXP_OPS[dtype]) / lanes for g in (True, False)]
+        line = (f"{name}: trajectory loss + gradient {loss * per:.1f} ns, rollout {roll * per:.1f} ns per "
+                f"sample-step ({lanes} lanes a register, {n_exp:.1f} exps a step); at the measured "
+                f"{rate:.2f} vector FMAs / ns: bound {ops[0] / rate:.1f} / {ops[1] / rate:.1f} ns, "
+                f"{loss * per * rate / ops[0]:.1f}x / {roll * per * rate / ops[1]:.1f}x it")
+        if ghz:
+            nominal = FP_PIPES * ghz
+            line += (f"; at {ghz:.2f} GHz x {FP_PIPES} pipes: bound {ops[0] / nominal:.1f} / "
+                     f"{ops[1] / nominal:.1f} ns, {loss * per * nominal / ops[0]:.1f}x / "
+                     f"{roll * per * nominal / ops[1]:.1f}x it")
         print(line)
 
 

@@ -113,3 +113,21 @@ def test_a_level_is_chosen_by_the_environment_and_an_unknown_one_refused():
         assert run("baseline").stdout.strip() == "baseline"
     r = run("x86-64-v9")
     assert r.returncode != 0 and "DMPTOOLS_KERNELS=x86-64-v9: this installation runs" in r.stderr
+
+
+@pytest.mark.parametrize("float32", [False, True])
+def test_the_fma_peak_of_every_level_computes_its_chains(float32):
+    """The benchmarks' FMA-rate probe does the work it claims: fma_peak_chains registers of
+    lanes_per_register lanes, chain j starting at j // 2 + 1 and stepping x -> 0.999999 x + 1e-7,
+    summed (checked against the closed form, so the compiler cannot have dropped a chain)."""
+    n = 1000
+    for level in _core.runnable():
+        core = _core.load(level)
+        lanes = core.lanes_per_register["float32" if float32 else "float64"]
+        a, b = (np.float32(0.999999), np.float32(1e-7)) if float32 else (0.999999, 1e-7)
+        a, b = float(a), float(b)
+        starts = np.repeat(np.arange(1, core.fma_peak_chains // 2 + 1), 2)  # two registers per lane vector
+        expected = lanes * sum(s * a**n + b * (1 - a**n) / (1 - a) for s in starts)
+        assert core.fma_peak(n, float32) == pytest.approx(expected, rel=1e-4 if float32 else 1e-12), level
+        with pytest.raises(ValueError, match="iterations must be >= 0"):
+            core.fma_peak(-1)

@@ -15,6 +15,7 @@
 #include "dmptools/dmp.hpp"
 #include "dmptools/dtw.hpp"
 #include "dmptools/fit.hpp"
+#include "dmptools/peak.hpp"
 #include "dmptools/validate.hpp"
 
 namespace py = pybind11;
@@ -363,6 +364,20 @@ void bind_module(py::module_& m, const char* level) {
   bind<double>(m);
   bind<float>(m);
   bind_dtw(m);
+  m.def(
+      "fma_peak",
+      [](std::int64_t iterations, bool float32) {
+        if (iterations < 0) throw std::invalid_argument("iterations must be >= 0, got " + std::to_string(iterations));
+        py::gil_scoped_release nogil;
+        return float32 ? double(dmptools::fma_peak<float>(iterations)) : dmptools::fma_peak<double>(iterations);
+      },
+      "fma_peak(iterations, float32=False) -> float: runs iterations x fma_peak_chains independent vector FMAs "
+      "of this level's register width (time it for the FMA rate of this core now); returns their sum.",
+      py::arg("iterations"), py::arg("float32") = false);
+  m.attr("fma_peak_chains") = dmptools::fma_peak_chains();
+  m.attr("lanes_per_register") =
+      py::dict(py::arg("float32") = dmptools::lanes_per_register<float>(),
+               py::arg("float64") = dmptools::lanes_per_register<double>());
 }
 
 }  // namespace dmptools

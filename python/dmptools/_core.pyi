@@ -78,3 +78,11 @@ def dtw_distances(a_points: NDArray[np.float64], a_offsets: Ints, b_points: NDAr
                   band: int = ..., norm: int = ..., threads: int = ...) -> NDArray[np.float64]:
     """(pairs,): DTW distance of each pair of ragged paths; norm 0: the accumulated cost D,
     1: D / (n + m), 2: D per cell of the warping path; band < 0: no Sakoe-Chiba band."""
+def fma_peak(iterations: int, float32: bool = ...) -> float:
+    """Runs iterations x fma_peak_chains independent vector FMAs of this level's register width
+    (benchmarks time it for the FMA rate the core delivers now); returns their sum."""
+
+fma_peak_chains: int
+"""Vector FMAs per iteration of fma_peak."""
+lanes_per_register: dict[str, int]
+"""Lanes of one vector register at this level: {"float32": ..., "float64": ...}."""
