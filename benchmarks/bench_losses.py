@@ -170,8 +170,9 @@ def report(title, make_cases, batches, thread_counts, min_time, baseline="autogr
 # dimension (squared error, the error sums, state and tau sensitivity, adjoint) and 14 per step
 # besides. The rollout alone: 6 per basis function, 3 + d per window function besides its exp, 7
 # per dimension and 4 per step. The window is counted as its fewest, n_exp functions a step
-# (exps_per_step). Left out: the mask tests of the window (mask and integer units) and the
-# combining of partial sums, so the bound is optimistic. docs/performance.md derives these.
+# (exps_per_step; a lane group takes the union of its lanes', window_per_group). Left out: the
+# mask tests of the window (mask and integer units) and the combining of partial sums, so the
+# bound is optimistic. docs/performance.md derives these.
 EXP_OPS = {torch.float64: 20, torch.float32: 14}
 
 
@@ -193,6 +194,26 @@ def exps_per_step(spec, taus, n_steps: int) -> float:
     return float(((r - r.max(-1, keepdims=True)) > -spec.rbf_cutoff).sum(-1).mean())
 
 
+def window_per_group(spec, taus, n_steps: int, width: int, by_tau: bool) -> float:
+    """The basis functions a lane group of `width` samples takes per step on average (the union
+    of its lanes' windows, from the first function any lane needs to the last), with the batch in
+    its own order or sorted by tau as the kernels group it (cpp/src/parallel.hpp)."""
+    import numpy as np
+
+    taus = np.asarray(taus)
+    c, h = np.array(spec.centers), np.array(spec.widths)
+    x = (1 - spec.alpha_x * spec.dt / taus[:, None]) ** np.arange(n_steps)[None, :]  # the kernels' phase
+    r = -h * (x[..., None] - c) ** 2
+    passes = (r - r.max(-1, keepdims=True)) > -spec.rbf_cutoff
+    order = np.argsort(taus, kind="stable") if by_tau else np.arange(len(taus))
+    k = np.arange(len(c))
+    sizes = []
+    for g in range(0, len(taus) - width + 1, width):  # full groups only, as at batch 128
+        union = passes[order[g : g + width]].any(0)
+        sizes.append((np.where(union, k + 1, 0).max(-1) - np.where(union, k, len(c)).min(-1)).mean())
+    return float(np.mean(sizes))
+
+
 def cpu_ghz() -> float | None:
     try:
         mhz = [float(line.split(":")[1]) for line in open("/proc/cpuinfo") if line.startswith("cpu MHz")]
@@ -210,7 +231,8 @@ def fma_rate(core, float32: bool, min_time: float) -> float:
     """Vector FMAs per nanosecond this core issues now, one register of the level's width each
     (independent chains, best of repeats as the kernels are timed): the measured peak that the
     arithmetic bound is also stated against, since a shared or throttled core runs below its
-    reported clock."""
+    reported clock. On levels without FMA (baseline, v2) a chain step is a multiply and an add, so
+    the rate counts pairs and a bound at it is pessimistic there."""
     n = 100_000
     t = timed(functools.partial(core.fma_peak, n, float32), min_time)
     return n * core.fma_peak_chains / (t * 1e9)
@@ -235,10 +257,13 @@ def kernel_report(min_time: float) -> None:
         roll = timed(functools.partial(_core.dmp_rollout, spec.core, p, T, spec.dt, False, 1), min_time)
         per = 1e9 / (128 * T)
         lanes = _core.lanes_per_register[name]
-        n_exp = exps_per_step(spec, params[:, spec.n_dims * spec.n_basis].double().numpy(), T)
+        taus = params[:, spec.n_dims * spec.n_basis].double().numpy()
+        n_exp = exps_per_step(spec, taus, T)
+        windows = [window_per_group(spec, taus, T, 2 * lanes, by_tau) for by_tau in (True, False)]
         ops = [vector_ops(spec.n_basis, spec.n_dims, n_exp, g, EXP_OPS[dtype]) / lanes for g in (True, False)]
         line = (f"{name}: trajectory loss + gradient {loss * per:.1f} ns, rollout {roll * per:.1f} ns per "
-                f"sample-step ({lanes} lanes a register, {n_exp:.1f} exps a step); at the measured "
+                f"sample-step ({lanes} lanes a register, {n_exp:.2f} exps a step; a group of {2 * lanes} takes "
+                f"{windows[0]:.1f} sorted by tau, {windows[1]:.1f} in batch order); at the measured "
                 f"{rate:.2f} vector FMAs / ns: bound {ops[0] / rate:.1f} / {ops[1] / rate:.1f} ns, "
                 f"{loss * per * rate / ops[0]:.1f}x / {roll * per * rate / ops[1]:.1f}x it")
         if ghz:

@@ -176,7 +176,8 @@ def test_rollout_derivatives_are_the_euler_increments():
     np.testing.assert_allclose(yd[:, 1:], yd[:, :-1] + spec.dt * ydd[:, :-1], rtol=1e-12, atol=1e-7)
     np.testing.assert_array_equal(yd[:, 0], 0)
     np.testing.assert_array_equal(y, spec.rollout(p, 200))
-    np.testing.assert_array_equal(spec.rollout(p[3], 200), y[3])  # a single (P,) vector
+    # a single (P,) vector: alone its basis window is its own, so the sums may round differently
+    np.testing.assert_allclose(spec.rollout(p[3], 200), y[3], rtol=1e-12, atol=1e-12)
 
 
 def test_padding_content_is_ignored_by_both_backends():
@@ -303,17 +304,18 @@ def test_the_fused_reduction_equals_reducing_each_sample(reduction, scale_forcin
 
 @pytest.mark.parametrize("backend", ["cpp", "torch"])
 def test_an_unknown_reduction_is_refused(backend):
+    """Before any work: the reduction is refused even where the params would be too (NaN)."""
     spec = small_spec(False)
     p = random_dmp_params(spec, 2, T, 0)
+    p[0, 0] = float("nan")
     with pytest.raises(ValueError, match="reduction must be 'mean', 'sum' or 'none', got 'avg'"):
         ops.dmp_trajectory_loss(p, torch.zeros(2, T, 2, dtype=torch.float64), spec, reduction="avg", backend=backend)
 
 
 def test_a_diverging_lane_mate_leaves_the_other_samples_as_they_are():
-    """A sample whose phase overflows (tau far below the Euler limit) makes its lanes NaN; the
-    window test then takes every basis function for its group, so the other samples of the batch
-    keep their results (to rounding: their window and lane-mates change), and only the diverging
-    sample is non-finite."""
+    """A sample whose phase overflows to +-inf (tau far below the Euler limit) fails every window
+    test, so it does not widen its group's window; the other samples of the batch keep their
+    results (to rounding: with its tau it moves, so lane-mates change), and only it is non-finite."""
     spec = DMP()
     n = 200
     p = random_dmp_params(spec, 40, n, 31).numpy()

@@ -17,8 +17,9 @@ namespace dmptools {
 //
 // The exponents are shifted by their maximum before exp(): the ratio psi_k / sum psi is
 // unchanged, and it stays defined for phases beyond the span of the centers (where every psi
-// underflows). Shifted exponents are clamped at -rbf_cutoff, so exp() only ever sees arguments
-// in [-rbf_cutoff, 0] and never takes the slow underflow path some libms have. A clamped term
+// underflows). Shifted exponents are clamped at -rbf_cutoff (or at exp()'s lowest argument, -708
+// / -87, if that is higher), so exp() only ever sees arguments in [lower_, 0] and never
+// underflows. A clamped term
 // is exp(-50) ~ 2e-22 of the largest one: its value and the derivative formula's omission of
 // the clamp both lie below double rounding, so the derivative is exact to rounding. Every
 // operation is a packet operation (Eigen 3.4's select() is not, hence max() for the clamp).
@@ -105,7 +106,7 @@ class Basis {
   int n_;
   S cutoff_;
   S lower_;  // the clamp of the shifted exponents: -cutoff, or exp()'s lowest argument if higher
-  V floor_;  // exp(-cutoff) in every lane, from the same vector exp as the unclamped terms
+  V floor_;  // exp(lower_) in every lane, from the same vector exp as the unclamped terms
   bool windowed_;  // the clamped terms together lie below rounding: the window may leave them out
   std::vector<S> c_, h_;
   LaneVec<S, W> r_, de_;  // psi_k / max psi (then the exps), d/dx of the exponents

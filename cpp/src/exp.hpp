@@ -1,5 +1,6 @@
 // exp(x) for x <= 0, lane by lane and without a division (Eigen's double exp divides): the
-// Gaussians of the basis only ever take exp of a shifted, clamped exponent in [-cutoff, 0].
+// Gaussians of the basis only ever take exp of a shifted, clamped exponent in
+// [max(-cutoff, -708 / -87), 0].
 //
 // exp(x) = 2^n exp(f), n = round(x / ln 2), f = x - n ln 2 in [-ln2 / 2, ln2 / 2] (Cody-Waite
 // split of ln 2), exp(f) by its Taylor polynomial of degree 13 (double; truncation below 1e-17)
