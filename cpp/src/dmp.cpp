@@ -56,8 +56,8 @@ void rollout_group(const Spec& spec, const S* params, const std::ptrdiff_t* idx,
   const DmpLanes<S, W> q(spec, params, idx, dt);
   const int d = D > 0 ? D : q.d, N = q.N;
   Basis<S, W> basis(spec);
-  LaneVec<S, W> y(q.y0), z(d, V::Zero());
-  PerDim<S, W, D> f(d);  // sum_k w_lk phi_k
+  PerDim<S, W, D> y(d), z(d, V::Zero()), f(d);  // f: sum_k w_lk phi_k
+  for (int l = 0; l < d; ++l) y[l] = q.y0[l];
   const V decay = S(1) - ax * q.step;  // (2.3): x_{i+1} = x_i (1 - alpha_x dt / tau)
   V x = V::Ones();
   for (std::ptrdiff_t i = 0; i < n_steps; ++i) {
@@ -111,8 +111,11 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
   const int d = D > 0 ? D : q.d, N = q.N;
   const V step = q.step, inv_tau = q.inv_tau;
   Basis<S, W> basis(spec);
-  LaneVec<S, W> y(q.y0), z(d, V::Zero()), y_tau(d, V::Zero()), z_tau(d, V::Zero()), e(d);
-  LaneVec<S, W> eG(d, V::Zero()), e_sum(d, V::Zero());
+  // The per-dimension states in registers where D fixes their count (PerDim): in heap vectors the
+  // compiler must reload them after every store through the buffers below.
+  PerDim<S, W, D> y(d), z(d, V::Zero()), y_tau(d, V::Zero()), z_tau(d, V::Zero()), e(d);
+  PerDim<S, W, D> eG(d, V::Zero()), e_sum(d, V::Zero());
+  for (int l = 0; l < d; ++l) y[l] = q.y0[l];
   // e_i per step, and phi_k(x_i) inside the windows one step after another (grown as needed: a
   // window is about half the basis functions at the default cutoff)
   LaneVec<S, W> E(std::size_t(n_steps) * d), Phi(std::size_t(n_steps) * std::min(N, 16));
@@ -164,7 +167,7 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
 
   // Backwards: M_lk = sum_i lz_{l,i+1} phi_k(x_i), times step at the end.
   LaneVec<S, W> M(std::size_t(d) * N, V::Zero());
-  LaneVec<S, W> ly(d), lz(d, V::Zero());
+  PerDim<S, W, D> ly(d), lz(d, V::Zero());
   for (int l = 0; l < d; ++l) ly[l] = E[(n_steps - 1) * d + l];
   const V c_yz = step * (az * bz), c_zz = S(1) - step * az;
   for (std::ptrdiff_t i = n_steps - 2; i >= 0; --i) {

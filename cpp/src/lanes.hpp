@@ -32,7 +32,13 @@ template <class S, int W, int D>
 class PerDim {
  public:
   explicit PerDim(int d) : dyn_(D > 0 ? 0 : d) {}
+  PerDim(int d, const Lane<S, W>& value) : PerDim(d) {
+    for (int l = 0; l < d; ++l) (*this)[l] = value;
+  }
   Lane<S, W>& operator[](int l) {
+    if constexpr (D > 0) return fixed_[l]; else return dyn_[l];
+  }
+  const Lane<S, W>& operator[](int l) const {
     if constexpr (D > 0) return fixed_[l]; else return dyn_[l];
   }
 

@@ -25,7 +25,8 @@ struct SquaredError {
     for (int j = 0; j < W; ++j) scale[j] = S(1) / S(lengths[idx[j]]);
   }
 
-  V operator()(std::ptrdiff_t i, const LaneVec<S, W>& y, LaneVec<S, W>& e) const {
+  template <class Ys, class Es>  // LaneVec or PerDim
+  V operator()(std::ptrdiff_t i, const Ys& y, Es& e) const {
     V sq = V::Zero();
     for (int l = 0; l < d; ++l) {
       V t;
@@ -48,7 +49,8 @@ struct GivenGradient {
   const std::ptrdiff_t* idx;
   int d;
 
-  Lane<S, W> operator()(std::ptrdiff_t i, const LaneVec<S, W>&, LaneVec<S, W>& e) const {
+  template <class Ys, class Es>
+  Lane<S, W> operator()(std::ptrdiff_t i, const Ys&, Es& e) const {
     for (int l = 0; l < d; ++l)
       for (int j = 0; j < W; ++j)
         e[l][j] = (!lengths || i < lengths[idx[j]]) ? grad_y[(idx[j] * t_max + i) * d + l] : S(0);
