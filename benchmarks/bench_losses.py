@@ -182,16 +182,22 @@ def vector_ops(n_basis: int, n_dims: int, n_exp: float, with_grad: bool, exp_ops
     return 6 * n_basis + n_exp * (3 + n_dims + exp_ops) + 7 * n_dims + 4
 
 
+def window_passes(spec, taus, n_steps: int):
+    """(B, n_steps, N): whether basis function k lies within the cutoff of the largest at step i of
+    sample b, at the kernels' phase x_i = (1 - alpha_x dt / tau)^i."""
+    import numpy as np
+
+    taus = np.asarray(taus)
+    c, h = np.array(spec.centers), np.array(spec.widths)
+    x = (1 - spec.alpha_x * spec.dt / taus[:, None]) ** np.arange(n_steps)[None, :]
+    r = -h * (x[..., None] - c) ** 2
+    return (r - r.max(-1, keepdims=True)) > -spec.rbf_cutoff
+
+
 def exps_per_step(spec, taus, n_steps: int) -> float:
     """The basis functions one sample must exponentiate per step (the rest lie below the cutoff of
     the largest), on average over the steps and the samples: the fewest exps any lane layout needs."""
-    import numpy as np
-
-    c, h = np.array(spec.centers), np.array(spec.widths)
-    t = np.arange(n_steps) * spec.dt
-    x = np.exp(-spec.alpha_x * t[None, :] / np.asarray(taus)[:, None])[..., None]
-    r = -h * (x - c) ** 2
-    return float(((r - r.max(-1, keepdims=True)) > -spec.rbf_cutoff).sum(-1).mean())
+    return float(window_passes(spec, taus, n_steps).sum(-1).mean())
 
 
 def window_per_group(spec, taus, n_steps: int, width: int, by_tau: bool) -> float:
@@ -200,17 +206,13 @@ def window_per_group(spec, taus, n_steps: int, width: int, by_tau: bool) -> floa
     its own order or sorted by tau as the kernels group it (cpp/src/parallel.hpp)."""
     import numpy as np
 
-    taus = np.asarray(taus)
-    c, h = np.array(spec.centers), np.array(spec.widths)
-    x = (1 - spec.alpha_x * spec.dt / taus[:, None]) ** np.arange(n_steps)[None, :]  # the kernels' phase
-    r = -h * (x[..., None] - c) ** 2
-    passes = (r - r.max(-1, keepdims=True)) > -spec.rbf_cutoff
+    passes = window_passes(spec, taus, n_steps)
     order = np.argsort(taus, kind="stable") if by_tau else np.arange(len(taus))
-    k = np.arange(len(c))
+    k = np.arange(passes.shape[-1])
     sizes = []
     for g in range(0, len(taus) - width + 1, width):  # full groups only, as at batch 128
         union = passes[order[g : g + width]].any(0)
-        sizes.append((np.where(union, k + 1, 0).max(-1) - np.where(union, k, len(c)).min(-1)).mean())
+        sizes.append((np.where(union, k + 1, 0).max(-1) - np.where(union, k, len(k)).min(-1)).mean())
     return float(np.mean(sizes))
 
 

@@ -66,7 +66,8 @@ class Basis {
       }
     }
     // The whole range where the window may not leave terms out (see windowed_), or where no term
-    // passed the test (non-finite phases: the NaNs then reach every sum, as without a window).
+    // passed the test (every lane's phase overflowed: the non-finite values then reach every sum,
+    // as without a window).
     if (!windowed_ || hi <= lo) lo = 0, hi = n;
     lo_ = lo, hi_ = hi;
     // The sums leave out the clamped terms outside the window (all of them below rounding).

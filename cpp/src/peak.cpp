@@ -24,11 +24,11 @@ S fma_peak(std::int64_t iterations) {
   return sum;
 }
 
-int fma_peak_chains() { return kVectors * 2; }  // lane_width is two packets (lanes.hpp)
+int fma_peak_chains() { return kVectors * lane_width<double>() / lanes_per_register<double>(); }
 
 template <class S>
 int lanes_per_register() {
-  return lane_width<S>() / 2;
+  return Eigen::internal::packet_traits<S>::size;
 }
 
 template float fma_peak<float>(std::int64_t);
