@@ -33,8 +33,11 @@ class Basis {
         lower_(S(std::max(-spec.rbf_cutoff, double(ExpTraits<S>::lowest)))),
         floor_(exp_from_lowest(V(V::Constant(lower_)))),
         windowed_(double(n_) * std::exp(-spec.rbf_cutoff) < std::numeric_limits<S>::epsilon() / 4),
-        c_(n_), h_(n_), r_(n_), de_(n_) {
-    for (int k = 0; k < n_; ++k) c_[k] = S(spec.centers[k]), h_[k] = S(spec.widths[k]);
+        c_(n_), nh_(n_), n2h_(n_), r_(n_), de_(n_) {
+    for (int k = 0; k < n_; ++k) {
+      c_[k] = S(spec.centers[k]);
+      nh_[k] = -S(spec.widths[k]), n2h_[k] = S(-2) * S(spec.widths[k]);
+    }
   }
 
   // Computes what phi(k) and dphi(k) need for the phases x: the loops that use the values one
@@ -44,11 +47,11 @@ class Basis {
     // member after each store.
     V* __restrict r = r_.data();
     const S* __restrict c = c_.data();
-    const S* __restrict h = h_.data();
+    const S* __restrict nh = nh_.data();  // -h_k and -2 h_k: vector operands straight from memory
     const int n = n_;
     V m0 = V::Constant(-std::numeric_limits<S>::max()), m1 = m0;  // two chains of max()
     for (int k = 0; k < n; ++k) {
-      r[k] = -h[k] * (x - c[k]).square();
+      r[k] = nh[k] * (x - c[k]).square();
       (k % 2 ? m1 : m0) = (k % 2 ? m1 : m0).max(r[k]);
     }
     const V m = m0.max(m1);
@@ -75,7 +78,8 @@ class Basis {
     xs_ = x * inv_;
     if (!derivative) return;
     V* __restrict de = de_.data();
-    for (int k = lo; k < hi; ++k) de[k] = S(-2) * h[k] * (x - c[k]);  // d/dx of the exponent
+    const S* __restrict n2h = n2h_.data();
+    for (int k = lo; k < hi; ++k) de[k] = n2h[k] * (x - c[k]);  // d/dx of the exponent
     mean_de_ = lane_dot(r + lo, de + lo, hi - lo) * inv_;  // d/dx log sum psi
   }
 
@@ -98,7 +102,7 @@ class Basis {
     for (int k = 0; k < n_; ++k) {
       phi_out[k] = phi(k);
       if (!dphi_out) continue;
-      if (k < lo_ || k >= hi_) de_[k] = S(-2) * h_[k] * (x - c_[k]);  // prepare() left it out
+      if (k < lo_ || k >= hi_) de_[k] = n2h_[k] * (x - c_[k]);  // prepare() left it out
       dphi_out[k] = dphi(k, phi_out[k]);
     }
   }
@@ -109,7 +113,7 @@ class Basis {
   S lower_;  // the clamp of the shifted exponents: -cutoff, or exp()'s lowest argument if higher
   V floor_;  // exp(lower_) in every lane, from the same vector exp as the unclamped terms
   bool windowed_;  // the clamped terms together lie below rounding: the window may leave them out
-  std::vector<S> c_, h_;
+  std::vector<S> c_, nh_, n2h_;  // the centers c_k, -h_k and -2 h_k
   LaneVec<S, W> r_, de_;  // psi_k / max psi (then the exps), d/dx of the exponents
   V inv_, xs_, mean_de_;
   int lo_ = 0, hi_ = 0;

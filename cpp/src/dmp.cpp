@@ -110,20 +110,49 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
   const DmpLanes<S, W> q(spec, params, idx, dt);
   const int d = D > 0 ? D : q.d, N = q.N;
   const V step = q.step, inv_tau = q.inv_tau;
-  Basis<S, W> basis(spec);
   // The per-dimension states in registers where D fixes their count (PerDim): in heap vectors the
   // compiler must reload them after every store through the buffers below.
   PerDim<S, W, D> y(d), z(d, V::Zero()), y_tau(d, V::Zero()), z_tau(d, V::Zero()), e(d);
   PerDim<S, W, D> eG(d, V::Zero()), e_sum(d, V::Zero());
   for (int l = 0; l < d; ++l) y[l] = q.y0[l];
-  // e_i per step, and phi_k(x_i) inside the windows one step after another (grown as needed: a
-  // window is about half the basis functions at the default cutoff)
-  LaneVec<S, W> E(std::size_t(n_steps) * d), Phi(std::size_t(n_steps) * std::min(N, 16));
-  std::size_t at = 0;
+  // Pass 1, the basis along the phases. The phase follows x_{i+1} = x_i decay whatever the states
+  // do, so the basis values and the forcing sums f_l = sum_k w_lk phi_k and ft_l = sum_k w_lk dphi_k
+  // of every step come first: the steps' long chains (max, exp, sum, inverse, forcing sums) do not
+  // wait for each other, and pass 2's recurrences are a short chain through the stored sums.
+  // phi_k(x_i) is kept inside each step's window for the backward pass (grown as needed: a window
+  // is about half the basis functions at the default cutoff).
+  const std::ptrdiff_t n_moves = n_steps - 1;  // the steps that move the state
+  LaneVec<S, W> E(std::size_t(n_steps) * d), Fs(std::size_t(n_moves) * 2 * d);
+  LaneVec<S, W> Phi(std::size_t(n_steps) * std::min(N, 16));
   std::vector<int> lo(n_steps), hi(n_steps);
-  PerDim<S, W, D> f(d), ft(d);  // sum_k w_lk phi_k and sum_k w_lk dphi_k
-  V x = V::Ones(), x_tau = V::Zero(), G = V::Zero(), Gz = V::Zero(), e_tau = V::Zero(), loss = V::Zero();
+  std::size_t at = 0;
   const V decay = S(1) - ax * step;
+  {
+    Basis<S, W> basis(spec);
+    PerDim<S, W, D> f(d), ft(d);
+    V x = V::Ones();
+    for (std::ptrdiff_t i = 0; i < n_moves; ++i) {
+      basis.prepare(x, true);
+      lo[i] = basis.lo(), hi[i] = basis.hi();
+      for (int l = 0; l < d; ++l) f[l] = V::Zero(), ft[l] = V::Zero();
+      if (at + std::size_t(N) > Phi.size()) Phi.resize(std::max(2 * Phi.size(), at + std::size_t(N)));
+      V* __restrict phi_i = Phi.data() + at;  // phi_i[k - lo[i]]: phi_k(x_i)
+      at += std::size_t(hi[i] - lo[i]);
+      for (int k = lo[i]; k < hi[i]; ++k) {
+        const V phi = basis.phi(k), dphi = basis.dphi(k, phi);
+        phi_i[k - lo[i]] = phi;
+        for (int l = 0; l < d; ++l) {
+          const V& w = q.w[l * N + k];
+          f[l] += w * phi;
+          ft[l] += w * dphi;
+        }
+      }
+      for (int l = 0; l < d; ++l) Fs[(i * 2 + 0) * d + l] = f[l], Fs[(i * 2 + 1) * d + l] = ft[l];
+      x *= decay;  // (2.3)
+    }
+  }
+  // Pass 2, the states and their tau sensitivities.
+  V x = V::Ones(), x_tau = V::Zero(), G = V::Zero(), Gz = V::Zero(), e_tau = V::Zero(), loss = V::Zero();
   for (std::ptrdiff_t i = 0;; ++i) {
     loss += residual(i, y, e);
     for (int l = 0; l < d; ++l) {
@@ -134,24 +163,10 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
     }
     if (i + 1 == n_steps) break;  // the last sample: its error meets the sensitivities, nothing moves on
 
-    basis.prepare(x, true);
-    lo[i] = basis.lo(), hi[i] = basis.hi();
-    for (int l = 0; l < d; ++l) f[l] = V::Zero(), ft[l] = V::Zero();
-    if (at + std::size_t(N) > Phi.size()) Phi.resize(std::max(2 * Phi.size(), at + std::size_t(N)));
-    V* __restrict phi_i = Phi.data() + at;  // phi_i[k - lo[i]]: phi_k(x_i)
-    at += std::size_t(hi[i] - lo[i]);
-    for (int k = lo[i]; k < hi[i]; ++k) {
-      const V phi = basis.phi(k), dphi = basis.dphi(k, phi);
-      phi_i[k - lo[i]] = phi;
-      for (int l = 0; l < d; ++l) {
-        const V& w = q.w[l * N + k];
-        f[l] += w * phi;
-        ft[l] += w * dphi;
-      }
-    }
     for (int l = 0; l < d; ++l) {
-      const V f_tau = ft[l] * x_tau;
-      const V zdot = (az * (bz * (q.g[l] - y[l]) - z[l]) + q.a[l] * f[l]) * inv_tau;
+      const V& f = Fs[(i * 2 + 0) * d + l];
+      const V f_tau = Fs[(i * 2 + 1) * d + l] * x_tau;
+      const V zdot = (az * (bz * (q.g[l] - y[l]) - z[l]) + q.a[l] * f) * inv_tau;
       // d/dtau: (2.54)-(2.55)
       const V z_tau_next = z_tau[l] + step * (az * (-bz * y_tau[l] - z_tau[l]) + q.a[l] * f_tau - zdot);
       y_tau[l] += step * (z_tau[l] - inv_tau * z[l]);
