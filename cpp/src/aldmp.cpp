@@ -184,7 +184,7 @@ void aldmp_rollout_vjp(const Spec& spec, const S* params, std::ptrdiff_t batch, 
   run_lanes<lane_width<S>()>(batch, lengths, nullptr, threads, work_per_sample(spec, n_max),
                              [&](auto width, const std::ptrdiff_t* idx, int n_valid) {
     constexpr int W = decltype(width)::value;
-    const GivenGradient<S, W> residual{grad_y, n_max, lengths, idx, d};
+    const GivenGradient<S, W> residual(grad_y, n_max, lengths, idx, d);
     sensitivity_group<S, W>(spec, params, grid, n_max, lengths, idx, n_valid, residual,
                             [&](int j) { return grad_params + idx[j] * P; });
   });

@@ -263,7 +263,7 @@ void dmp_rollout_vjp(const Spec& spec, const S* params, std::ptrdiff_t batch, st
   run_lanes<lane_width<S>()>(batch, nullptr, key.data(), threads, work_per_sample(spec, n_steps),
                              [&](auto width, const std::ptrdiff_t* idx, int n_valid) {
     constexpr int W = decltype(width)::value;
-    const GivenGradient<S, W> residual{grad_y, n_steps, nullptr, idx, d};
+    const GivenGradient<S, W> residual(grad_y, n_steps, nullptr, idx, d);
     with_dims(d, [&](auto dims) {
       sensitivity_group<S, W, decltype(dims)::value>(spec, params, idx, n_valid, n_steps, S(dt), residual,
                                                      [&](int j) { return grad_params + idx[j] * P; });
