@@ -47,7 +47,7 @@ class Basis {
     // member after each store.
     V* __restrict r = r_.data();
     const S* __restrict c = c_.data();
-    const S* __restrict nh = nh_.data();  // -h_k and -2 h_k: vector operands straight from memory
+    const S* __restrict nh = nh_.data();  // -h_k and -2 h_k: broadcast operands from memory, no negation
     const int n = n_;
     V m0 = V::Constant(-std::numeric_limits<S>::max()), m1 = m0;  // two chains of max()
     for (int k = 0; k < n; ++k) {

@@ -11,8 +11,8 @@ namespace dmptools {
 // The rows of a padded (batch, t_max, d) array that a lane group reads, one lane per sample.
 // The values at the steps below every lane's length are copied into lane vectors once, by
 // transposing blocks in registers (`staged`); the later steps, where some lanes are past their
-// length, are read lane by lane (`tail`). Read lane by lane at every step, as before, the targets
-// cost about a tenth of the fused loss's time in float32 at v4 (docs/performance.md).
+// length, are read lane by lane (`tail`). Read lane by lane at every step, as before 1a7333f, the
+// fused loss took 13-19 % longer in float32 at v3 and v4 (docs/performance.md).
 template <class S, int W>
 struct LaneRows {
   using V = Lane<S, W>;
@@ -58,16 +58,11 @@ struct LaneRows {
   // a[:, i, l] of the lanes at a step below every lane's length
   const V& at(std::ptrdiff_t i, int l) const { return staged[i * d + l]; }
 
-  // a[:, i, l] of the lanes at a later step, 0 past a lane's length; valid: 1 in the lanes below
-  // their length, else 0. Out of line: it runs only at the steps past the shortest lane.
-  __attribute__((noinline)) V tail(std::ptrdiff_t i, int l, V* valid = nullptr) const {
-    V v, ok;
-    for (int j = 0; j < W; ++j) {
-      const bool in = !lengths || i < lengths[idx[j]];
-      v[j] = in ? a[(idx[j] * t_max + i) * d + l] : S(0);
-      ok[j] = in ? S(1) : S(0);
-    }
-    if (valid) *valid = ok;
+  // a[:, i, l] of the lanes at a later step, and fallback's lanes past their length. Out of line:
+  // it runs only at the steps past the group's shortest lane.
+  __attribute__((noinline)) V tail(std::ptrdiff_t i, int l, const V& fallback) const {
+    V v;
+    for (int j = 0; j < W; ++j) v[j] = !lengths || i < lengths[idx[j]] ? a[(idx[j] * t_max + i) * d + l] : fallback[j];
     return v;
   }
 };
@@ -90,14 +85,8 @@ struct SquaredError {
   V operator()(std::ptrdiff_t i, const Ys& y, Es& e) const {
     V sq = V::Zero();
     for (int l = 0; l < targets.d; ++l) {
-      V r;
-      if (__builtin_expect(i < targets.common, 1)) {
-        r = y[l] - targets.at(i, l);
-      } else {  // 0 past a lane's length: no contribution (NaN where y is not finite)
-        V valid;
-        const V t = targets.tail(i, l, &valid);
-        r = (y[l] - t) * valid;
-      }
+      // past a lane's length the target is y itself: no contribution
+      const V r = y[l] - (__builtin_expect(i < targets.common, 1) ? targets.at(i, l) : targets.tail(i, l, y[l]));
       e[l] = scale * r;
       sq += r * r;
     }
@@ -116,7 +105,8 @@ struct GivenGradient {
 
   template <class Ys, class Es>
   Lane<S, W> operator()(std::ptrdiff_t i, const Ys&, Es& e) const {
-    for (int l = 0; l < grad_y.d; ++l) e[l] = __builtin_expect(i < grad_y.common, 1) ? grad_y.at(i, l) : grad_y.tail(i, l);
+    for (int l = 0; l < grad_y.d; ++l)
+      e[l] = __builtin_expect(i < grad_y.common, 1) ? grad_y.at(i, l) : grad_y.tail(i, l, Lane<S, W>::Zero());
     return Lane<S, W>::Zero();
   }
 };
