@@ -119,7 +119,7 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
   // do, so the basis values and the forcing sums f_l = sum_k w_lk phi_k and ft_l = sum_k w_lk dphi_k
   // of every step come first: the steps' long chains (max, exp, sum, inverse, forcing sums) do not
   // depend on each other, and pass 2's recurrences are a short chain through the stored sums (the
-  // split made the fused loss 6-13 % faster at v4, docs/performance.md).
+  // split made the fused loss 5-13 % faster at v4, docs/performance.md).
   // phi_k(x_i) is kept inside each step's window for the backward pass (grown as needed: a window
   // is about half the basis functions at the default cutoff).
   const std::ptrdiff_t n_moves = n_steps - 1;  // the steps that move the state
