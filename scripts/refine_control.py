@@ -4,7 +4,9 @@ quintic schedule) refined on the ink of the same real a-MNIST test digits with t
 all four scored against the people's own trajectories. The template reads no shape, but refined
 on the ink it gets the shape from the image; it is given each digit's true class, which the
 network must read, so the control favours it. What the refined network gains over it is what the
-network adds to the ink.
+network adds to the ink. Last, the person's own trajectory (the dataset's DMP fit of it) refined
+the same way: how far refinement moves a movement that is right to begin with, since the
+annotations were drawn over the image and do not run exactly along its ink.
 
     python scripts/refine_control.py ../shared/data/amnist [--held-out]
 
@@ -39,13 +41,14 @@ def main(source: str, held_out: bool) -> None:
              for p in template_paths(class_templates(images.shape[1]), images, labels)]
     template = run.spec.fit(np.stack(demos))
     rows = {}
-    for name, params in (("network", network), ("class template", template)):
+    for name, params in (("network", network), ("class template", template),
+                         ("person's trajectory", data.dmp_params[index])):
         rows[name] = dtw_errors(predicted_paths(run, params), targets, threads=1)
         refined = refined_params(run, params, images)
         rows[f"{name}, refined"] = dtw_errors(predicted_paths(run, refined), targets, threads=1)
     print(f"{len(index)} {'held-out digits' if held_out else 'test 3s and 5s'}, DTW px (mean ± sd, median):")
     for name, e in rows.items():
-        print(f"  {name:26s} {e.mean():.3f} ± {e.std(ddof=1):.3f}  {np.median(e):.3f}")
+        print(f"  {name:30s} {e.mean():.3f} ± {e.std(ddof=1):.3f}  {np.median(e):.3f}")
     for digit in np.unique(labels):
         m = labels == digit
         print(f"  {digit}: " + "  ".join(f"{name} {e[m].mean():.3f}" for name, e in rows.items()))

@@ -458,11 +458,18 @@ def test_the_real_handwriting_benchmark(runs, tmp_path, small_classifier):
     assert held["baseline"]["mean"] == pytest.approx(base[mask].mean(), abs=1e-5)
     assert held["baseline_over_network"] == pytest.approx(base[mask].mean() / net[mask].mean(), rel=1e-5)
     assert held["wilcoxon"]["p"] == pytest.approx(stats.wilcoxon(net[mask], base[mask]).pvalue, rel=1e-3)
+    back = np.array([float(x["reversed_dtw_error_px"]) for x in rows])
+    assert held["direction"]["other_way"] == pytest.approx((back[mask] < net[mask]).mean(), abs=1e-3)
+    zeros = labels == 0
+    assert b["direction_by_label"]["0"]["n"] == zeros.sum()
     j = [int(x["index"]) for x in rows[:3]]
     templates = class_templates(40)
     direct = dtw_errors(template_paths(templates, data.images[j], data.labels[j]), [data.trajectories[k] for k in j],
                         threads=1)
     np.testing.assert_allclose(base[:3], direct, atol=1e-5)
+    ev = evaluate(load_run(r["a"]), data)  # the movements whose reversed DTW errors.csv holds
+    backwards = dtw_errors([p[::-1] for p in ev.predicted[:3]], ev.targets[:3], threads=1)
+    np.testing.assert_allclose(back[:3], backwards, atol=1e-5)
     judge = legibility.legibility_judge(tmp_path / "judge.pt")
     read = legibility.read_as(judge, [data.trajectories[k] for k in np.asarray([int(x["index"]) for x in rows])[mask]])
     assert held["ceiling"] == pytest.approx((read == labels[mask]).mean())
@@ -476,6 +483,37 @@ def test_the_real_handwriting_benchmark(runs, tmp_path, small_classifier):
     assert is_benchmark(data.manifest) and not is_benchmark(dissertation.manifest)
     retimed = {**data.manifest, "settings": {**data.manifest["settings"], "timing": "common"}}
     assert not is_benchmark(retimed)  # the benchmark scores the people's own timing
+
+
+def test_the_benchmark_splits_by_writing_direction():
+    """A movement written the other way round from the person's trajectory (reversed point order)
+    is counted as such, by group and by digit, and the run's error is split over the two parts; a
+    movement in the person's direction is never counted, however far off."""
+    from dmptools.evaluation.evaluate import Evaluation, dtw_errors
+    from dmptools.evaluation.realwriting import benchmark, direction_table, reversed_errors
+
+    rng = np.random.default_rng(3)
+    t = np.linspace(0, 2 * np.pi, 80)[:, None]
+    labels = np.array([0, 0, 0, 0, 3, 3, 8, 8])
+    targets = [np.hstack([20 + 8 * np.cos(t + a), 20 - 12 * np.sin(t + a)]) for a in rng.uniform(0, 0.5, 8)]
+    flipped = np.array([True, False, True, False, True, False, False, False])
+    predicted = [(y[::-1] if f else y) + rng.normal(0, 0.3, y.shape) for y, f in zip(targets, flipped)]
+    predicted[7] = predicted[7] + [3.0, 0.0]  # far off, but the person's way
+    ev = Evaluation(np.arange(8), labels, dtw_errors(predicted, targets, threads=1), predicted, targets,
+                    np.zeros((8, 40, 40)), 40, np.zeros((8, 2)))
+    backwards = reversed_errors(ev, threads=1)
+    b = benchmark(ev, ev.errors.copy(), 1.0, backwards=backwards)
+    held, train = b["groups"]["held-out"]["direction"], b["groups"]["3-and-5"]["direction"]
+    assert held["n"] == 6 and held["other_way"] == pytest.approx(2 / 6)
+    assert held["same_way_mean"] == pytest.approx(ev.errors[[1, 3, 6, 7]].mean())
+    assert held["other_way_mean"] == pytest.approx(ev.errors[[0, 2]].mean())
+    assert train["other_way"] == pytest.approx(0.5)
+    by = b["direction_by_label"]
+    assert by["0"]["other_way"] == pytest.approx(0.5) and by["8"]["other_way"] == 0.0
+    assert by["8"]["other_way_mean"] is None and by["8"]["same_way_mean"] == pytest.approx(ev.errors[6:].mean())
+    assert ev.errors[flipped].min() > 3 * backwards[flipped].max()  # a clear case, not a coin toss
+    rows = direction_table(b)
+    assert len(rows) == 2 + 2 + 3 and rows[-1].split("|")[5].strip() == "n/a"
 
 
 def test_compare_md_keeps_its_tables_whole_for_any_run_name():

@@ -340,6 +340,16 @@ def test_the_real_handwriting_report_judges_the_refined_movements():
     assert rows["0"][2:5] == ["2.300 ± 0.500 (90 %)", "1.900 ± 0.500 (90 %)", "4.000 ± 0.500 (90 %)"]
     bad = amnist_report({**res, "eval-amnist-natural-refined": evaluation(1.1, 2.2, 2.1)}, sc, {})
     assert bad.held is False and "(natural, refined on the ink): mean met, every digit not met" in bad.markdown
+    assert "by writing direction" not in good.markdown  # results from before the split have none
+    refined = evaluation(1.1, 2.2, 1.9)
+    split = {"n": 10, "other_way": 0.3, "same_way_mean": 0.9, "other_way_mean": 4.5}
+    refined["real_handwriting"]["groups"]["held-out"]["direction"] = split
+    refined["real_handwriting"]["direction_by_label"] = {"0": split, "1": {**split, "other_way": 0.0,
+                                                                           "other_way_mean": None}}
+    split_rows = {r[0]: r for t in tables(amnist_report({**res, "eval-amnist-natural-refined": refined}, sc,
+                                                        {}).markdown) for r in t if len(r) == 5}
+    assert split_rows["held-out digits"][1:] == ["10", "30.0 %", "0.900", "4.500"]
+    assert split_rows["1"][2:] == ["0.0 %", "0.900", "n/a"]
 
 
 def test_the_table_2_2_amnist_experiment_shares_its_cell_with_table_2_2_and_varies_the_rest():

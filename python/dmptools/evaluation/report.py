@@ -22,15 +22,18 @@ from dmptools.parallel import check_parallel
 from dmptools.training.run import load_run
 
 
-def errors_csv(ev: Evaluation, size: int | None = None, baseline: np.ndarray | None = None) -> str:
-    """One row per sample; ``baseline``: the class template's error on it as well (a-MNIST)."""
+def errors_csv(ev: Evaluation, size: int | None = None, baseline: np.ndarray | None = None,
+               backwards: np.ndarray | None = None) -> str:
+    """One row per sample; ``baseline``: the class template's error on it as well, ``backwards``:
+    the error of the movement run backwards (a-MNIST)."""
+    extra = [(name, v) for name, v in (("template_dtw_error_px", baseline), ("reversed_dtw_error_px", backwards))
+             if v is not None]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow((["size"] if size is not None else []) + ["index", "label", "dtw_error_px"]
-               + (["template_dtw_error_px"] if baseline is not None else []))
+    w.writerow((["size"] if size is not None else []) + ["index", "label", "dtw_error_px"] + [n for n, _ in extra])
     for i, (j, label, e) in enumerate(zip(ev.index, ev.labels, ev.errors)):
         w.writerow(([size] if size is not None else []) + [int(j), int(label), f"{e:.6f}"]
-                   + ([f"{baseline[i]:.6f}"] if baseline is not None else []))
+                   + [f"{v[i]:.6f}" for _, v in extra])
     return buf.getvalue()
 
 
@@ -89,10 +92,11 @@ def _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, th
     if legible:
         reads = _reads(ev, out, progress, judge_cache)
         summary["legibility"] = _legibility(ev, reads)
-    baseline = None
+    baseline = backwards = None
     if real:
         baseline, margin = realwriting.baseline_errors(ev, threads)
-        summary["real_handwriting"] = realwriting.benchmark(ev, baseline, margin, reads)
+        backwards = realwriting.reversed_errors(ev, threads)
+        summary["real_handwriting"] = realwriting.benchmark(ev, baseline, margin, reads, backwards)
         if progress:
             progress(n)
     by_size = {}
@@ -101,7 +105,7 @@ def _evaluate_into(out, run, run_dir, data, data_path, split, sizes, legible, th
         by_size[int(size)] = e
     if by_size:
         summary["sizes"] = {str(s): summarize(e.errors)["overall"] for s, e in by_size.items()}
-    write_atomic(out / "errors.csv", errors_csv(ev, baseline=baseline))
+    write_atomic(out / "errors.csv", errors_csv(ev, baseline=baseline, backwards=backwards))
     if by_size:
         write_atomic(out / "sizes.csv", "".join(errors_csv(e, s) if i == 0 else errors_csv(e, s).split("\n", 1)[1]
                                                for i, (s, e) in enumerate(by_size.items())))

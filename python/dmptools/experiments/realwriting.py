@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import statistics
 
-from dmptools.evaluation.realwriting import benchmark_table
+from dmptools.evaluation.realwriting import DIRECTION_NOTE, benchmark_table, direction_table
 from dmptools.evaluation.refine import RefineSettings
 from dmptools.experiments.chapter2 import (NET_TITLES, digits_step, evaluate_step, judge_step, smnist_step,
                                            table_2_2_run, train_step)
@@ -101,7 +101,11 @@ def amnist_report(res: dict, sc: Scale, ctx: dict) -> Section:
     met = {k: real_targets(runs[k]) for k in ("natural", "natural, refined on the ink")}
     lines += [""] + [f"Targets on the held-out digits ({k}): " + ", ".join(
         f"{t} {'met' if ok else 'not met'}" for t, ok in m.items()) + "." for k, m in met.items()]
-    lines += [f"(The targets: {_targets_text()}.)", "",
+    lines += [f"(The targets: {_targets_text()}.)"]
+    refined = runs["natural, refined on the ink"]["real_handwriting"]
+    if "direction_by_label" in refined:
+        lines += ["", f"The refined movements by writing direction. {DIRECTION_NOTE}", "", *direction_table(refined)]
+    lines += ["",
               "Real images with the person's trajectory (blue) and the natural-trained prediction (red):", "",
               "![a-MNIST overlay](steps/eval-amnist-natural/overlay.png)", "",
               "The same images, the prediction refined on the ink (red):", "",

@@ -143,6 +143,7 @@ def throwing_augment(cfg: dict, out: Path) -> dict:
 # Kinds at version 1 are left out (their keys stay those they always had).
 VERSIONS: dict[str, int] = {
     "throwing-rl": 2,  # 5614b29: a rollout that lost the ball scores the 10 m penalty, never a hit
+    "evaluate": 2,     # the real-handwriting benchmark split by writing direction
 }
 
 KINDS: dict[str, Callable[[dict, Path], dict]] = {
