@@ -331,3 +331,33 @@ def test_a_diverging_lane_mate_leaves_the_other_samples_as_they_are():
     np.testing.assert_allclose(y[ok], y_ref[ok], rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(loss[ok], loss_ref[ok], rtol=1e-12)
     np.testing.assert_allclose(grad[ok], grad_ref[ok], rtol=1e-10, atol=1e-10 * np.abs(grad_ref).max())
+
+
+def test_a_call_reads_nothing_a_larger_call_left_in_the_kernels_scratch():
+    """The kernels keep their lane buffers per thread from call to call (``scratch`` in lanes.hpp),
+    so a call finds the values of the calls before it there: after a larger call with other
+    values (every buffer grown and overwritten), each loss, gradient and VJP is byte for byte what
+    it was before it, ragged lengths included (the staged targets end at the shortest lane)."""
+    from conftest import random_aldmp_params, random_grids
+    from dmptools import ALDMP
+
+    spec, al = DMP(), ALDMP()
+
+    def calls(batch: int, n: int, seed: int, dtype) -> list[np.ndarray]:
+        g = np.random.default_rng(seed)
+        p = random_dmp_params(spec, batch, n, seed).to(dtype).numpy()
+        t = (10 * g.standard_normal((batch, n, 2))).astype(p.dtype)
+        lengths = g.integers(1, n + 1, batch)
+        out = [*_core.dmp_trajectory_loss(spec.core, p, t, lengths, spec.dt, True, 1),
+               _core.dmp_rollout_vjp(spec.core, p, spec.dt, t, 1)]
+        q = random_aldmp_params(al, batch, seed).to(dtype).numpy()
+        al_lengths = np.maximum(lengths, 2)
+        grid = random_grids(batch, n, torch.as_tensor(al_lengths), seed).to(dtype).numpy()
+        return out + [*_core.aldmp_path_loss(al.core, q, grid, al_lengths, t, True, 1),
+                      _core.aldmp_rollout_vjp(al.core, q, grid, al_lengths, t, 1)]
+
+    for dtype in (torch.float64, torch.float32):
+        first = calls(37, 120, 1, dtype)
+        calls(80, 400, 2, dtype)
+        for a, b in zip(first, calls(37, 120, 1, dtype)):
+            assert a.tobytes() == b.tobytes()

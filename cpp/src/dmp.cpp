@@ -123,8 +123,9 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
   // phi_k(x_i) is kept inside each step's window for the backward pass (grown as needed: a window
   // is about half the basis functions at the default cutoff).
   const std::ptrdiff_t n_moves = n_steps - 1;  // the steps that move the state
-  LaneVec<S, W> E(std::size_t(n_steps) * d), Fs(std::size_t(n_moves) * 2 * d);
-  LaneVec<S, W> Phi(std::size_t(n_steps) * std::min(N, 16));
+  ScratchVec<S, W>& E = scratch<S, W, Scratch::Errors>(std::size_t(n_steps) * d);
+  ScratchVec<S, W>& Fs = scratch<S, W, Scratch::Forcing>(std::size_t(n_moves) * 2 * d);
+  ScratchVec<S, W>& Phi = scratch<S, W, Scratch::Basis>(std::size_t(n_steps) * std::min(N, 16));
   std::vector<int> lo(n_steps), hi(n_steps);
   std::size_t at = 0;
   const V decay = S(1) - ax * step;
@@ -282,8 +283,8 @@ void dmp_trajectory_loss(const Spec& spec, const S* params, std::ptrdiff_t batch
   check_lengths(lengths, batch, t_max, 1, "lengths");
   check_finite_padded(targets, batch, t_max, spec.n_dims, lengths, "targets");
   const int P = spec.dmp_n_params(), d = spec.n_dims;
-  std::vector<S> scratch(grad_params ? 0 : std::size_t(batch) * P);
-  S* grads = grad_params ? grad_params : scratch.data();
+  std::vector<S> unused_grads(grad_params ? 0 : std::size_t(batch) * P);
+  S* grads = grad_params ? grad_params : unused_grads.data();
   const std::vector<double> key = taus(spec, params, batch);
   run_lanes<lane_width<S>()>(batch, lengths, key.data(), threads, work_per_sample(spec, t_max),
                              [&](auto width, const std::ptrdiff_t* idx, int n_valid) {

@@ -5,8 +5,14 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <new>
 #include <type_traits>
 #include <vector>
+
+#if defined(__unix__) || defined(__APPLE__)
+#include <sys/mman.h>
+#define DMPTOOLS_MMAP 1
+#endif
 
 #if defined(__SSE2__)
 #include <immintrin.h>
@@ -25,6 +31,58 @@ using Lane = Eigen::Array<S, W, 1>;
 
 template <class S, int W>
 using LaneVec = std::vector<Lane<S, W>, Eigen::aligned_allocator<Lane<S, W>>>;
+
+// Memory for the kernels' scratch, mapped from the system directly where it can be (POSIX):
+// page-aligned, so aligned for any packet, and outside the malloc heap, so that keeping it does
+// not change where the caller's own allocations land. (On the heap, kept buffers made the numpy
+// output of a later rollout the heap's top chunk, trimmed and faulted in again at every call
+// under a non-adaptive malloc: 1.6x slower float64 rollouts at v4, docs/performance.md.)
+template <class T>
+struct PageAllocator {
+  using value_type = T;
+  PageAllocator() = default;
+  template <class U>
+  PageAllocator(const PageAllocator<U>&) {}
+  T* allocate(std::size_t n) {
+#if defined(DMPTOOLS_MMAP)
+    void* p = mmap(nullptr, n * sizeof(T), PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED) throw std::bad_alloc();
+    return static_cast<T*>(p);
+#else
+    return Eigen::aligned_allocator<T>().allocate(n);
+#endif
+  }
+  void deallocate(T* p, std::size_t n) {
+#if defined(DMPTOOLS_MMAP)
+    munmap(p, n * sizeof(T));
+#else
+    Eigen::aligned_allocator<T>().deallocate(p, n);
+#endif
+  }
+  template <class U>
+  bool operator==(const PageAllocator<U>&) const { return true; }
+  template <class U>
+  bool operator!=(const PageAllocator<U>&) const { return false; }
+};
+
+template <class S, int W>
+using ScratchVec = std::vector<Lane<S, W>, PageAllocator<Lane<S, W>>>;
+
+// Scratch lane vectors of the calling thread, one per Slot, kept and reused by every lane group
+// and call the thread integrates (grown, never shrunk: a thread holds what its largest call
+// needed). The contents are stale, so a kernel writes every element it reads. Allocated per lane
+// group instead (about 0.9 MB per group of the DMP loss at T = 300), they were given back to the
+// system whenever malloc trimmed its heap, and every group then paid a page fault per page: the
+// float64 loss 2.6x slower at v4 under a non-adaptive malloc (MALLOC_MMAP_THRESHOLD_ set),
+// docs/performance.md.
+enum class Scratch { Errors, Forcing, Basis, Targets };
+
+template <class S, int W, Scratch Slot>
+ScratchVec<S, W>& scratch(std::size_t n) {
+  thread_local ScratchVec<S, W> buffer;
+  if (buffer.size() < n) buffer.resize(n);
+  return buffer;
+}
 
 // One lane vector per dimension: on the stack when the count D is fixed at compile time (the
 // compiler then keeps them in registers), else d of them on the heap (D = 0).

@@ -22,13 +22,11 @@ struct LaneRows {
   const std::ptrdiff_t* idx;
   int d;
   std::ptrdiff_t common;  // the steps i < common are below every lane's length
-  LaneVec<S, W> staged;   // (common, d): a at those steps
+  ScratchVec<S, W>& staged;  // (common, d): a at those steps (the thread's scratch)
 
   LaneRows(const S* a_, std::ptrdiff_t t_max_, const std::int64_t* lengths_, const std::ptrdiff_t* idx_, int d_)
-      : a(a_), t_max(t_max_), lengths(lengths_), idx(idx_), d(d_), common(t_max_) {
-    if (lengths)
-      for (int j = 0; j < W; ++j) common = std::min<std::ptrdiff_t>(common, lengths[idx[j]]);
-    staged.resize(std::size_t(common) * d);
+      : a(a_), t_max(t_max_), lengths(lengths_), idx(idx_), d(d_), common(common_steps(t_max_, lengths_, idx_)),
+        staged(scratch<S, W, Scratch::Targets>(std::size_t(common) * d_)) {
     // Blocks of P lanes x P values (P: the packet size): P rows' contiguous values loaded, then
     // transposed into P lane vectors.
 #if defined(__GNUC__)
@@ -53,6 +51,13 @@ struct LaneRows {
 #endif
     for (std::ptrdiff_t m = m0; m < n; ++m)
       for (int j = 0; j < W; ++j) staged[m][j] = a[idx[j] * t_max * d + m];
+  }
+
+  // the steps below every lane's length
+  static std::ptrdiff_t common_steps(std::ptrdiff_t t_max, const std::int64_t* lengths, const std::ptrdiff_t* idx) {
+    if (lengths)
+      for (int j = 0; j < W; ++j) t_max = std::min<std::ptrdiff_t>(t_max, lengths[idx[j]]);
+    return t_max;
   }
 
   // a[:, i, l] of the lanes at a step below every lane's length
