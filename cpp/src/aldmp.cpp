@@ -199,8 +199,8 @@ void aldmp_path_loss(const Spec& spec, const S* params, std::ptrdiff_t batch, co
   check_grid(grid, batch, n_max, lengths);
   check_finite_padded(targets, batch, n_max, spec.n_dims, lengths, "targets");
   const int P = spec.aldmp_n_params(), d = spec.n_dims;
-  std::vector<S> scratch(grad_params ? 0 : std::size_t(batch) * P);
-  S* grads = grad_params ? grad_params : scratch.data();
+  std::vector<S> unused_grads(grad_params ? 0 : std::size_t(batch) * P);
+  S* grads = grad_params ? grad_params : unused_grads.data();
   run_lanes<lane_width<S>()>(batch, lengths, nullptr, threads, work_per_sample(spec, n_max),
                              [&](auto width, const std::ptrdiff_t* idx, int n_valid) {
     constexpr int W = decltype(width)::value;

@@ -68,9 +68,11 @@ struct PageAllocator {
 template <class S, int W>
 using ScratchVec = std::vector<Lane<S, W>, PageAllocator<Lane<S, W>>>;
 
-// Scratch lane vectors of the calling thread, one per Slot, kept and reused by every lane group
-// and call the thread integrates (grown, never shrunk: a thread holds what its largest call
-// needed). The contents are stale, so a kernel writes every element it reads. Allocated per lane
+// Scratch lane vectors of the calling thread, one per Slot, reused by every lane group the thread
+// integrates, and from call to call on a thread that outlives its calls (a one-thread call runs
+// on the caller's; a multi-threaded call's workers are new threads). Grown, never shrunk: a
+// thread holds what its largest call needed. The contents are stale, so a kernel writes every
+// element it reads, and no two users of one Slot are alive at once (one LaneRows per residual). Allocated per lane
 // group instead (about 0.9 MB per group of the DMP loss at T = 300), they were given back to the
 // system whenever malloc trimmed its heap, and every group then paid a page fault per page: the
 // float64 loss 2.6x slower at v4 under a non-adaptive malloc (MALLOC_MMAP_THRESHOLD_ set),
