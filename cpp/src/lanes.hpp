@@ -9,7 +9,9 @@
 #include <type_traits>
 #include <vector>
 
-#if defined(__unix__) || defined(__APPLE__)
+// -DDMPTOOLS_NO_MMAP keeps the kernels' scratch on the malloc heap (the comparison of
+// docs/performance.md).
+#if (defined(__unix__) || defined(__APPLE__)) && !defined(DMPTOOLS_NO_MMAP)
 #include <sys/mman.h>
 #define DMPTOOLS_MMAP 1
 #endif
@@ -72,11 +74,11 @@ using ScratchVec = std::vector<Lane<S, W>, PageAllocator<Lane<S, W>>>;
 // integrates, and from call to call on a thread that outlives its calls (a one-thread call runs
 // on the caller's; a multi-threaded call's workers are new threads). Grown, never shrunk: a
 // thread holds what its largest call needed. The contents are stale, so a kernel writes every
-// element it reads, and no two users of one Slot are alive at once (one LaneRows per residual). Allocated per lane
-// group instead (about 0.9 MB per group of the DMP loss at T = 300), they were given back to the
-// system whenever malloc trimmed its heap, and every group then paid a page fault per page: the
-// float64 loss 2.6x slower at v4 under a non-adaptive malloc (MALLOC_MMAP_THRESHOLD_ set),
-// docs/performance.md.
+// element it reads, and no two users of one Slot are alive at once (one LaneRows per residual).
+// Allocated per lane group instead (about 0.9 MB per group of the DMP loss at T = 300), they
+// were given back to the system whenever malloc trimmed its heap, and every group then paid a
+// page fault per page: the float64 loss 2.6x slower at v4 under a non-adaptive malloc
+// (MALLOC_MMAP_THRESHOLD_ set), docs/performance.md.
 enum class Scratch { Errors, Forcing, Basis, Targets };
 
 template <class S, int W, Scratch Slot>

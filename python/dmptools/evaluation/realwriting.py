@@ -2,8 +2,8 @@
 amnist``), the held-out digits and the test 3s and 5s apart (all originals), each against the
 class-template baseline on the same digits and beside the human ceiling of the legibility judge
 (the share of the people's own trajectories it reads), and split by writing direction: a person
-who wrote the digit the other way round from the network's movement (a 0 turned clockwise, an 8
-begun from the left) drew the same ink, which the image cannot tell apart, so the benchmark says
+who wrote the digit the other way round from the network's movement (a 0 turned the other way, an
+8 begun at its other end) drew the same ink, which the image cannot tell apart, so the benchmark says
 how many did and how close the movement is to the others. docs/evaluation.md describes it.
 """
 
@@ -115,9 +115,10 @@ def benchmark_md(b: dict) -> list[str]:
             *(["", DIRECTION_NOTE, "", *direction_table(b)] if "direction_by_label" in b else [])]
 
 
-DIRECTION_NOTE = ("Writing direction: a person wrote the digit the other way round when the movement run backwards "
-                  "is the closer one (a 0 turned clockwise, an 8 begun from the left); the image shows the same ink "
-                  "either way. DTW error, px, to the people who wrote it the movement's way and to the others:")
+DIRECTION_NOTE = ("Writing direction: a person wrote the digit the other way round when the movement run "
+                  "backwards is the closer one (a 0 turned the other way, an 8 begun at its other end); the image "
+                  "shows the same ink either way. DTW error, px, to the people who wrote it the movement's way and "
+                  "to the others:")
 
 
 def direction_table(b: dict) -> list[str]:
