@@ -29,15 +29,18 @@ if [ ! -x "$ROOT/usr/bin/python3" ]; then
 fi
 # 3. the dependencies' aarch64 wheels, fetched by the host's pip (fast) and installed offline in ROOT.
 # torch: the newest release with an aarch64 CPU build on PyPI that runs here (PyPI's 2.13.0 for
-# aarch64 wants CUDA); its CUDA runtime wheels are not needed on the CPU and are left out.
+# aarch64 wants CUDA), fetched without its requirements: the host's pip judges their markers by the
+# host, so it asks for torch's x86-64 CUDA wheels, which are not needed on the CPU (and which the
+# registry may not hold at the pinned versions); the requirements that the CPU needs are listed.
 WHEELS="$ROOT/wheels"
 mkdir -p "$WHEELS"
 if ! ls "$WHEELS"/torch-*.whl > /dev/null 2>&1; then
-  pip download -q -d "$WHEELS" --only-binary=:all: --python-version 3.11 \
-    --platform manylinux_2_28_aarch64 --platform manylinux_2_17_aarch64 --platform manylinux2014_aarch64 \
-    torch==2.9.1 numpy typer opencv-python-headless scikit-learn scikit-image matplotlib mujoco==4.0.1 \
+  AARCH64=(--only-binary=:all: --python-version 3.11 --platform manylinux_2_28_aarch64
+           --platform manylinux_2_17_aarch64 --platform manylinux2014_aarch64)
+  pip download -q -d "$WHEELS" "${AARCH64[@]}" --no-deps torch==2.9.1
+  pip download -q -d "$WHEELS" "${AARCH64[@]}" filelock typing-extensions sympy networkx jinja2 fsspec \
+    numpy typer opencv-python-headless scikit-learn scikit-image matplotlib mujoco==4.0.1 \
     pytest scikit-build-core pybind11 cmeel-eigen
-  rm -f "$WHEELS"/nvidia_* "$WHEELS"/triton-*
 fi
 # 4. the source tree (without its build products) into ROOT, then build and test there
 rm -rf "$ROOT/src" && mkdir -p "$ROOT/src"
