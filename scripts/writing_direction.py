@@ -27,6 +27,10 @@ def turn(path: np.ndarray) -> float:
     return float(np.sign(np.sum(x[:-1] * y[1:] - x[1:] * y[:-1])))
 
 
+def _mean(errors: np.ndarray) -> str:
+    return f"{errors.mean():.3f}" if errors.size else "n/a"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run")
@@ -37,14 +41,15 @@ def main() -> None:
     run = load_run(a.run)
     print("| digit | n | DTW, px | turning the person's way | DTW of those, px | DTW of the others, px |")
     print("|---|---|---|---|---|---|")
+    test = data.indices("test")
     for d in (int(k) for k in a.digits.split(",")):
-        idx = np.flatnonzero((data.labels == d) & (data.split == 2))
+        idx = test[data.labels[test] == d]
         pred = [trajectory(run.spec, p, 3.0)[1] for p in run.predict(data.images[idx])]
         targets = [data.trajectories[j] for j in idx]
         e = dtw_errors(pred, targets, threads=1)
         same = np.array([turn(p) == turn(t) for p, t in zip(pred, targets)])
-        other = f"{e[~same].mean():.3f}" if (~same).any() else "n/a"
-        print(f"| {d} | {len(idx)} | {e.mean():.3f} | {100 * same.mean():.1f} % | {e[same].mean():.3f} | {other} |")
+        share = f"{100 * same.mean():.1f} %"
+        print(f"| {d} | {len(idx)} | {e.mean():.3f} | {share} | {_mean(e[same])} | {_mean(e[~same])} |")
 
 
 if __name__ == "__main__":
