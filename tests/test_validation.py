@@ -92,6 +92,25 @@ def test_non_finite_targets_inside_lengths_only(backend):
         ops.aldmp_path_loss(p, targets, grid[0], AL, backend=backend)
 
 
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+def test_core_finite_check_by_exponent_bits(dtype, bad):
+    """The core tests finiteness by the exponent bits, vectorised: every non-finite value is caught
+    at its index, in either precision and anywhere in a long row, while the largest finite values
+    and subnormals pass."""
+    info = torch.finfo(dtype)
+    targets = torch.zeros(3, 300, 2, dtype=dtype)
+    targets[0, 5, 1], targets[0, 6, 0], targets[2, 7, 1] = info.max, -info.max, info.tiny / 4
+    p = good_params(3).to(dtype)
+    _core.dmp_trajectory_loss(SPEC.core, p.numpy(), targets.numpy(), np.array([300, 300, 300]), 0.01)
+    targets[2, 297, 1] = bad
+    with pytest.raises(ValueError, match=rf"targets\[2, 297, 1\] = -?(nan|inf): values must be finite"):
+        _core.dmp_trajectory_loss(SPEC.core, p.numpy(), targets.numpy(), np.array([300, 300, 300]), 0.01)
+    p[1, 3] = bad
+    with pytest.raises(ValueError, match=r"params\[1, 3\] = -?(nan|inf): values must be finite"):
+        _core.dmp_rollout(SPEC.core, p.numpy(), 10, 0.01)
+
+
 def test_target_shape_mismatch():
     with pytest.raises(ValueError, match=r"targets must have shape \(2, T, 2\)"):
         ops.dmp_trajectory_loss(good_params(), torch.zeros(2, 30, 3, dtype=torch.float64), SPEC)

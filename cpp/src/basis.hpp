@@ -50,10 +50,14 @@ class Basis {
     const S* __restrict nh = nh_.data();  // -h_k and -2 h_k: broadcast operands from memory, no negation
     const int n = n_;
     V m0 = V::Constant(-std::numeric_limits<S>::max()), m1 = m0;  // two chains of max()
-    for (int k = 0; k < n; ++k) {
+    int k = 0;
+    for (; k + 2 <= n; k += 2) {  // in pairs: choosing the chain by k % 2 made GCC branch on it
       r[k] = nh[k] * (x - c[k]).square();
-      (k % 2 ? m1 : m0) = (k % 2 ? m1 : m0).max(r[k]);
+      r[k + 1] = nh[k + 1] * (x - c[k + 1]).square();
+      m0 = m0.max(r[k]);
+      m1 = m1.max(r[k + 1]);
     }
+    if (k < n) r[k] = nh[k] * (x - c[k]).square(), m0 = m0.max(r[k]);
     const V m = m0.max(m1);
     const S cutoff = cutoff_, lower = lower_;
     int lo = n, hi = 0;

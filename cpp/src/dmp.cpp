@@ -135,14 +135,17 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
     V x = V::Ones();
     for (std::ptrdiff_t i = 0; i < n_moves; ++i) {
       basis.prepare(x, true);
-      lo[i] = basis.lo(), hi[i] = basis.hi();
+      // The window in locals: the stores through phi_i would make the compiler reload lo[i] and
+      // hi[i] at every basis function.
+      const int lo_i = basis.lo(), hi_i = basis.hi();
+      lo[i] = lo_i, hi[i] = hi_i;
       for (int l = 0; l < d; ++l) f[l] = V::Zero(), ft[l] = V::Zero();
       if (at + std::size_t(N) > Phi.size()) Phi.resize(std::max(2 * Phi.size(), at + std::size_t(N)));
-      V* __restrict phi_i = Phi.data() + at;  // phi_i[k - lo[i]]: phi_k(x_i)
-      at += std::size_t(hi[i] - lo[i]);
-      for (int k = lo[i]; k < hi[i]; ++k) {
+      V* __restrict phi_i = Phi.data() + at;  // phi_i[k - lo_i]: phi_k(x_i)
+      at += std::size_t(hi_i - lo_i);
+      for (int k = lo_i; k < hi_i; ++k) {
         const V phi = basis.phi(k), dphi = basis.dphi(k, phi);
-        phi_i[k - lo[i]] = phi;
+        phi_i[k - lo_i] = phi;
         for (int l = 0; l < d; ++l) {
           const V& w = q.w[l * N + k];
           f[l] += w * phi;
@@ -187,11 +190,13 @@ Lane<S, W> sensitivity_group(const Spec& spec, const S* params, const std::ptrdi
   PerDim<S, W, D> ly(d), lz(d, V::Zero());
   for (int l = 0; l < d; ++l) ly[l] = E[(n_steps - 1) * d + l];
   const V c_yz = step * (az * bz), c_zz = S(1) - step * az;
+  V* __restrict Mp = M.data();  // stores through M itself would reload M.data() at every basis function
   for (std::ptrdiff_t i = n_steps - 2; i >= 0; --i) {
-    at -= std::size_t(hi[i] - lo[i]);
-    const V* phi = Phi.data() + at;
-    for (int k = lo[i]; k < hi[i]; ++k)
-      for (int l = 0; l < d; ++l) M[l * N + k] += lz[l] * phi[k - lo[i]];
+    const int lo_i = lo[i], hi_i = hi[i];
+    at -= std::size_t(hi_i - lo_i);
+    const V* __restrict phi = Phi.data() + at;  // phi[k - lo_i]: phi_k(x_i)
+    for (int k = lo_i; k < hi_i; ++k)
+      for (int l = 0; l < d; ++l) Mp[l * N + k] += lz[l] * phi[k - lo_i];
     for (int l = 0; l < d; ++l) {
       const V ly_next = E[i * d + l] + ly[l] - c_yz * lz[l];
       lz[l] = step * ly[l] + c_zz * lz[l];

@@ -1,10 +1,34 @@
 #include "dmptools/validate.hpp"
 
 #include <cmath>
+#include <cstring>
+#include <type_traits>
 
 #include "fail.hpp"
 
 namespace dmptools {
+
+namespace {
+
+// Whether all n values are finite, by an integer test of their exponent bits that the compiler
+// vectorises (a loop that stops at the first failure does not): checked value by value, the
+// targets' check took about 14 % of a float32 loss call at v4 (perf, docs/performance.md). The
+// callers look for the offending value only when it fails.
+template <class S>
+bool all_finite(const S* data, std::ptrdiff_t n) {
+  using B = std::conditional_t<sizeof(S) == 4, std::uint32_t, std::uint64_t>;
+  static_assert(sizeof(B) == sizeof(S));
+  constexpr B exponent = sizeof(S) == 4 ? B(0x7f800000u) : B(0x7ff0000000000000ull);
+  B bad = 0;
+  for (std::ptrdiff_t i = 0; i < n; ++i) {
+    B bits;
+    std::memcpy(&bits, data + i, sizeof bits);
+    bad |= B((bits & exponent) == exponent);
+  }
+  return bad == 0;
+}
+
+}  // namespace
 
 void check_batch(std::ptrdiff_t batch) {
   if (batch <= 0) fail("empty batch: expected at least one sample, got ", batch);
@@ -28,6 +52,7 @@ void check_lengths(const std::int64_t* lengths, std::ptrdiff_t batch, std::ptrdi
 
 template <class S>
 void check_finite(const S* data, std::ptrdiff_t rows, std::ptrdiff_t cols, const std::string& name) {
+  if (all_finite(data, rows * cols)) return;
   for (std::ptrdiff_t i = 0; i < rows * cols; ++i)
     if (!std::isfinite(data[i]))
       fail(name, "[", i / cols, ", ", i % cols, "] = ", data[i], ": values must be finite");
@@ -36,12 +61,14 @@ void check_finite(const S* data, std::ptrdiff_t rows, std::ptrdiff_t cols, const
 template <class S>
 void check_finite_padded(const S* data, std::ptrdiff_t batch, std::ptrdiff_t t_max, std::ptrdiff_t d,
                          const std::int64_t* lengths, const std::string& name) {
-  for (std::ptrdiff_t b = 0; b < batch; ++b)
-    for (std::ptrdiff_t i = 0; i < (lengths ? lengths[b] : t_max) * d; ++i) {
-      const S v = data[(b * t_max) * d + i];
-      if (!std::isfinite(v))
-        fail(name, "[", b, ", ", i / d, ", ", i % d, "] = ", v, ": values must be finite");
-    }
+  for (std::ptrdiff_t b = 0; b < batch; ++b) {
+    const S* row = data + b * t_max * d;
+    const std::ptrdiff_t n = (lengths ? lengths[b] : t_max) * d;
+    if (all_finite(row, n)) continue;
+    for (std::ptrdiff_t i = 0; i < n; ++i)
+      if (!std::isfinite(row[i]))
+        fail(name, "[", b, ", ", i / d, ", ", i % d, "] = ", row[i], ": values must be finite");
+  }
 }
 
 template <class S>
