@@ -66,7 +66,8 @@ class Basis {
       // Most basis functions are clamped in every lane (about 9 of 25 are not, per phase):
       // they get the clamp's exp without computing it, bit for bit the same value.
       if (any_above_or_nan(t, -cutoff)) {
-        r[k] = exp_from_lowest(V(t.max(lower)));
+        r[k] = t.max(lower);
+        exp_from_lowest_in_place(r[k]);
         lo = std::min(lo, k), hi = k + 1;
       } else {
         r[k] = floor_;

@@ -65,20 +65,37 @@ inline void exp_clamped(VS& x) {
 // operations for 8 doubles), since the bit manipulation of 2^n does not auto-vectorise through
 // Eigen arrays. x must be at least ExpTraits<S>::lowest (the basis clamps its exponents higher
 // and so saves the clamp here).
+// In place, one register of the target at a time: the value's own memory is each vector's source
+// and destination (a vector of all W lanes, returned by value, went through two more stack slots
+// per register at v4).
 template <class S, int W>
-inline Lane<S, W> exp_from_lowest(const Lane<S, W>& x) {
-  Lane<S, W> out;
+inline void exp_from_lowest_in_place(Lane<S, W>& x) {
+  constexpr int P = Eigen::internal::packet_traits<S>::size;
   if constexpr (W == 1) {
-    out[0] = x[0];
-    exp_clamped<S, S, typename ExpTraits<S>::Bits>(out[0]);
+    exp_clamped<S, S, typename ExpTraits<S>::Bits>(x[0]);
+  } else if constexpr (W % P == 0) {
+    typedef S VS __attribute__((vector_size(sizeof(S) * P)));
+    typedef typename ExpTraits<S>::Bits VB __attribute__((vector_size(sizeof(S) * P)));
+    for (int r = 0; r < W / P; ++r) {
+      VS v;
+      std::memcpy(&v, x.data() + r * P, sizeof v);
+      exp_clamped<S, VS, VB>(v);
+      std::memcpy(x.data() + r * P, &v, sizeof v);
+    }
   } else {
     typedef S VS __attribute__((vector_size(sizeof(S) * W)));
     typedef typename ExpTraits<S>::Bits VB __attribute__((vector_size(sizeof(S) * W)));
     VS v;
     std::memcpy(&v, x.data(), sizeof v);
     exp_clamped<S, VS, VB>(v);
-    std::memcpy(out.data(), &v, sizeof v);
+    std::memcpy(x.data(), &v, sizeof v);
   }
+}
+
+template <class S, int W>
+inline Lane<S, W> exp_from_lowest(const Lane<S, W>& x) {
+  Lane<S, W> out = x;
+  exp_from_lowest_in_place(out);
   return out;
 }
 
