@@ -2,7 +2,7 @@
 
     python scripts/transfer_seeds.py ../shared/data/amnist --seeds 0-9 [--jobs 2] [--threads 1]
         [--style natural] [--override '{"traits": {"slant": [-0.2, 0.45]}, "forms": {"3": {"round": 0.75,
-        "flat-top": 0.25}}}']
+        "flat-top": 0.25}}}'] [--epochs 5] [--n-per-digit 2000]
 
 Runs ``classifier_transfer`` (the issue's protocol: 2,000 digits per class, 5 epochs) once per seed,
 one thread per process, and prints each seed's share of the real a-MNIST 3s and 5s read correctly,
@@ -11,6 +11,9 @@ makes them) read correctly, the s-MNIST digits per class, and the mean ± sd ove
 ``--target 0.95`` the one-sample t-test of the seeds' shares of real 3s and 5s against it,
 ``--save FILE`` keeps the per-seed results (JSON) and ``--compare FILE`` tests against such a
 file, paired by seed (the same seeds in both).
+``--epochs`` and ``--n-per-digit`` change the classifier's protocol (``transfer.Protocol``): a
+classifier trained longer or on more images measures the family together with the training, so
+results under another protocol are compared only with each other.
 ``--override`` replaces entries of the natural family's tables (``DigitSettings.natural``, keys
 "traits", "pen", "forms"; see ``natural.tables``). One five-epoch classifier varies by 1-3 points
 between seeds: compare candidates on the same ten seeds and confirm on fresh ones. Only digits 3
@@ -25,14 +28,15 @@ import statistics
 from concurrent.futures import ProcessPoolExecutor
 
 
-def _one(args: tuple[str, str, int, dict, int]) -> dict:
-    amnist, style, seed, override, threads = args
+def _one(args: tuple[str, str, int, dict, int, int, int]) -> dict:
+    amnist, style, seed, override, threads, epochs, n_per_digit = args
     import torch
 
-    from dmptools.evaluation.transfer import classifier_transfer
+    from dmptools.evaluation.transfer import Protocol, classifier_transfer
 
     torch.set_num_threads(threads)
-    return classifier_transfer(style, amnist, seed=seed, natural=override or None)
+    protocol = Protocol(n_per_digit=n_per_digit, epochs=epochs)
+    return classifier_transfer(style, amnist, seed=seed, protocol=protocol, natural=override or None)
 
 
 def _seeds(text: str) -> list[int]:
@@ -49,12 +53,18 @@ def main() -> None:
     ap.add_argument("--override", type=json.loads, default={})
     ap.add_argument("--threads", type=int, default=1, help="torch threads per classifier (the order of "
                     "floating-point sums, so the trained classifier, depends on it)")
+    ap.add_argument("--epochs", type=int, default=5, help="the classifier's epochs (the protocol's: 5)")
+    ap.add_argument("--n-per-digit", type=int, default=2000,
+                    help="generated digits per class, train and test split together (the protocol's: 2000)")
     ap.add_argument("--target", type=float, help="one-sample t-test of the real 3s and 5s against this share")
     ap.add_argument("--save", help="write the per-seed results to this JSON file")
     ap.add_argument("--compare", help="a --save file of another candidate on the same seeds: paired t-test")
     a = ap.parse_args()
+    if a.epochs < 1 or a.n_per_digit < 10:
+        raise SystemExit(f"--epochs must be >= 1 and --n-per-digit >= 10, got {a.epochs} and {a.n_per_digit}")
     with ProcessPoolExecutor(a.jobs) as pool:
-        runs = list(pool.map(_one, [(a.amnist, a.style, s, a.override, a.threads) for s in a.seeds]))
+        runs = list(pool.map(_one, [(a.amnist, a.style, s, a.override, a.threads, a.epochs, a.n_per_digit)
+                                       for s in a.seeds]))
     for r in runs:
         print(f"seed {r['seed']}: a-MNIST 3 and 5 {100 * r['amnist_3_5']:.1f} % (affine copies "
               f"{100 * r['amnist_3_5_affine']:.1f} %), read as "
