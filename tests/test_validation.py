@@ -104,7 +104,7 @@ def test_core_finite_check_by_exponent_bits(dtype, bad):
     p = good_params(3).to(dtype)
     _core.dmp_trajectory_loss(SPEC.core, p.numpy(), targets.numpy(), np.array([300, 300, 300]), 0.01)
     targets[2, 297, 1] = bad
-    with pytest.raises(ValueError, match=rf"targets\[2, 297, 1\] = -?(nan|inf): values must be finite"):
+    with pytest.raises(ValueError, match=r"targets\[2, 297, 1\] = -?(nan|inf): values must be finite"):
         _core.dmp_trajectory_loss(SPEC.core, p.numpy(), targets.numpy(), np.array([300, 300, 300]), 0.01)
     p[1, 3] = bad
     with pytest.raises(ValueError, match=r"params\[1, 3\] = -?(nan|inf): values must be finite"):
