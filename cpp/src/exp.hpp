@@ -64,10 +64,9 @@ inline void exp_clamped(VS& x) {
 // W lanes at once in vector types (lowered to the target's registers: four SSE2 or two AVX2
 // operations for 8 doubles), since the bit manipulation of 2^n does not auto-vectorise through
 // Eigen arrays. x must be at least ExpTraits<S>::lowest (the basis clamps its exponents higher
-// and so saves the clamp here).
-// In place, one register of the target at a time: the value's own memory is each vector's source
-// and destination (a vector of all W lanes, returned by value, went through two more stack slots
-// per register at v4).
+// and so saves the clamp here). In place, one register of the target at a time: the value's own
+// memory is each vector's source and destination (a vector of all W lanes, returned by value, went
+// through two more stack slots per register at v4).
 template <class S, int W>
 inline void exp_from_lowest_in_place(Lane<S, W>& x) {
   constexpr int P = Eigen::internal::packet_traits<S>::size;
@@ -92,6 +91,7 @@ inline void exp_from_lowest_in_place(Lane<S, W>& x) {
   }
 }
 
+// The same, into a copy (for values computed once, as the basis's clamp).
 template <class S, int W>
 inline Lane<S, W> exp_from_lowest(const Lane<S, W>& x) {
   Lane<S, W> out = x;
