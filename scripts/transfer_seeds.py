@@ -27,12 +27,14 @@ import json
 import statistics
 from concurrent.futures import ProcessPoolExecutor
 
+from dmptools.evaluation.transfer import Protocol
+
 
 def _one(args: tuple[str, str, int, dict, int, int, int]) -> dict:
     amnist, style, seed, override, threads, epochs, n_per_digit = args
     import torch
 
-    from dmptools.evaluation.transfer import Protocol, classifier_transfer
+    from dmptools.evaluation.transfer import classifier_transfer
 
     torch.set_num_threads(threads)
     protocol = Protocol(n_per_digit=n_per_digit, epochs=epochs)
@@ -53,9 +55,12 @@ def main() -> None:
     ap.add_argument("--override", type=json.loads, default={})
     ap.add_argument("--threads", type=int, default=1, help="torch threads per classifier (the order of "
                     "floating-point sums, so the trained classifier, depends on it)")
-    ap.add_argument("--epochs", type=int, default=5, help="the classifier's epochs (the protocol's: 5)")
-    ap.add_argument("--n-per-digit", type=int, default=2000,
-                    help="generated digits per class, train and test split together (the protocol's: 2000)")
+    protocol = Protocol()
+    ap.add_argument("--epochs", type=int, default=protocol.epochs,
+                    help=f"the classifier's epochs (the protocol's: {protocol.epochs})")
+    ap.add_argument("--n-per-digit", type=int, default=protocol.n_per_digit,
+                    help=f"generated digits per class, train and test split together (the protocol's: "
+                    f"{protocol.n_per_digit})")
     ap.add_argument("--target", type=float, help="one-sample t-test of the real 3s and 5s against this share")
     ap.add_argument("--save", help="write the per-seed results to this JSON file")
     ap.add_argument("--compare", help="a --save file of another candidate on the same seeds: paired t-test")

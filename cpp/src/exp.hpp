@@ -70,9 +70,10 @@ inline void exp_clamped(VS& x) {
 template <class S, int W>
 inline void exp_from_lowest_in_place(Lane<S, W>& x) {
   constexpr int P = Eigen::internal::packet_traits<S>::size;
+  static_assert(W == 1 || W % P == 0, "lane groups are one sample or whole registers (lane_width)");
   if constexpr (W == 1) {
     exp_clamped<S, S, typename ExpTraits<S>::Bits>(x[0]);
-  } else if constexpr (W % P == 0) {
+  } else {
     typedef S VS __attribute__((vector_size(sizeof(S) * P)));
     typedef typename ExpTraits<S>::Bits VB __attribute__((vector_size(sizeof(S) * P)));
     for (int r = 0; r < W / P; ++r) {
@@ -81,13 +82,6 @@ inline void exp_from_lowest_in_place(Lane<S, W>& x) {
       exp_clamped<S, VS, VB>(v);
       std::memcpy(x.data() + r * P, &v, sizeof v);
     }
-  } else {
-    typedef S VS __attribute__((vector_size(sizeof(S) * W)));
-    typedef typename ExpTraits<S>::Bits VB __attribute__((vector_size(sizeof(S) * W)));
-    VS v;
-    std::memcpy(&v, x.data(), sizeof v);
-    exp_clamped<S, VS, VB>(v);
-    std::memcpy(x.data(), &v, sizeof v);
   }
 }
 
