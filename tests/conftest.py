@@ -1,12 +1,41 @@
-"""Shared fixtures: random parameter sets and smooth demonstrations."""
+"""Shared fixtures: random parameter sets and smooth demonstrations; how the suite runs in parallel."""
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 import pytest
 import torch
 
 from dmptools.timing import quintic_schedule
+
+# The test command runs the test files in parallel processes (pytest-xdist, ``-n auto --dist
+# loadfile`` in pyproject.toml: each file on one worker, so its module fixtures are built once).
+# Each worker, and each process it starts, computes on one thread unless OMP_NUM_THREADS says
+# otherwise: two one-thread processes outrun one two-thread process on a 2-core machine, and
+# workers that each take every core would contend for them.
+if os.environ.get("PYTEST_XDIST_WORKER") and "OMP_NUM_THREADS" not in os.environ:
+    os.environ["OMP_NUM_THREADS"] = "1"
+    torch.set_num_threads(1)
+
+MAX_WORKERS = 4  # more buys little: the longest file (test_reproduce.py) takes a third of the suite
+# The files that take longest (minutes each on one core), handed out first: a worker that picks
+# one of them up last would leave the others idle at the end.
+LONGEST_FIRST = ("test_reproduce.py", "test_cli_bad_input.py", "test_legibility.py", "test_evaluation.py",
+                 "test_throwing_latent.py")
+
+
+def pytest_xdist_auto_num_workers(config) -> int:
+    """``-n auto``: one worker per core this process may use, at most ``MAX_WORKERS``."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, min(MAX_WORKERS, cores))
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """The ``LONGEST_FIRST`` files first, in that order; every file's tests in their own order."""
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
 
 
 def random_dmp_params(spec, batch: int, n_steps: int, seed: int, dtype=torch.float64) -> torch.Tensor:

@@ -27,6 +27,7 @@ from typer.testing import CliRunner
 
 from dmptools.cli import app
 from dmptools.digits import DigitSettings, generate_digits
+from dmptools.evaluation import legibility
 from dmptools.experiments.configs import Latent
 from dmptools.experiments.throwing import latent_experiment
 from dmptools.throwing.dataset import generate_dataset
@@ -281,7 +282,9 @@ def test_a_full_disk_when_the_preview_is_written_is_one_line_and_keeps_the_old_p
 
 
 # Every command that writes, on a disk that fills up at its first write: one line naming the
-# problem, exit 1, no temporary file left, and every file that was there before unchanged.
+# problem, exit 1, no temporary file left, and every file that was there before unchanged. GPR
+# fits one model with one restart, and eval trains a small legibility judge (its cache is its
+# first write): what is tested is the write, not the work before it (over a minute each in full).
 FULL_DISK = {
     "gen-data digits": ["gen-data", "digits", "--n-per-digit", "1", "--out", "d.npz"],
     "gen-data throwing": ["gen-data", "throwing", "--per-metre", "2", "--out", "t.npz"],
@@ -290,7 +293,7 @@ FULL_DISK = {
     "eval compare": ["eval", "compare", "run", "run-b", "--data", "d.npz", "--out", "cmp"],
     "eval predict": ["eval", "predict", "x.png", "--run", "run", "--out", "p"],
     "throw-rl latent": ["throw-rl", "latent", "--data", "t.npz", "--out", "lat", "--epochs", "2"],
-    "throw-rl gpr": GPR,
+    "throw-rl gpr": GPR + ["--restarts", "1", "--model", "shared"],
 }
 
 
@@ -314,6 +317,7 @@ def test_a_full_disk_is_one_line_and_keeps_every_old_file(files, tmp_path, monke
     before = _listing(tmp_path)
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(dmptools.fileio.os, "fsync", full)
+    monkeypatch.setattr(legibility, "JUDGE", {**legibility.JUDGE, "n_per_digit": 60, "epochs": 6})
     result = CliRunner().invoke(app, FULL_DISK[case])
     assert isinstance(result.exception, SystemExit), f"{case}: {result.exception!r} escaped"
     assert result.exit_code == 1, result.output
