@@ -29,17 +29,27 @@ from dmptools.training.pretrained import load_pretrained
 DURATION_SAMPLES = 301  # the natural family's 3 s at dt = 0.01
 
 
-def main(source: str, held_out: bool) -> None:
+def real_test_digits(source: str, held_out: bool):
+    """The a-MNIST dataset, the shipped model, and the test digits' index, images, trajectories and
+    labels: the held-out digits or the test 3s and 5s."""
     data = import_amnist(source, copies=1)
-    run = load_pretrained()
     test = data.indices("test")
     index = test[np.isin(data.labels[test], TRAIN_DIGITS) != held_out]
     images, targets = digit_frame(data, index)
-    labels = data.labels[index]
-    network = run.predict(images)
+    return data, load_pretrained(), index, images, targets, data.labels[index]
+
+
+def template_params(run, images: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """DMPs of the class templates of ``labels`` on the images' ink boxes, over the family's 3 s."""
     demos = [sample_trajectory(p, DURATION_SAMPLES, run.spec.dt)
              for p in template_paths(class_templates(images.shape[1]), images, labels)]
-    template = run.spec.fit(np.stack(demos))
+    return run.spec.fit(np.stack(demos))
+
+
+def main(source: str, held_out: bool) -> None:
+    data, run, index, images, targets, labels = real_test_digits(source, held_out)
+    network = run.predict(images)
+    template = template_params(run, images, labels)
     rows = {}
     for name, params in (("network", network), ("class template", template),
                          ("person's trajectory", data.dmp_params[index])):
