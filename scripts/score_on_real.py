@@ -1,6 +1,6 @@
 """Training candidates for writing real digits (issue 19; docs/results.md), scored on the real test
 3s and 5s, the only real digits that may be tuned on: per run its generated validation error (the
-best epoch's, from metrics.csv), and the DTW of its movements and of its movements refined on the
+best epoch's, from summary.json), and the DTW of its movements and of its movements refined on the
 ink against the people's own trajectories; runs given after ``--against`` are the baseline, paired
 with the candidates by position (the same training seed), by a paired t-test over the runs.
 
@@ -12,7 +12,7 @@ with the candidates by position (the same training seed), by a paired t-test ove
 from __future__ import annotations
 
 import argparse
-import csv
+import json
 from pathlib import Path
 
 import numpy as np
@@ -24,10 +24,8 @@ from dmptools.training import load_run
 
 
 def validation_error(run_dir: str) -> float:
-    """The generated validation error, px, of the epoch with the lowest validation loss of the last phase."""
-    rows = list(csv.DictReader(open(Path(run_dir) / "metrics.csv")))
-    last = [r for r in rows if r["phase"] == rows[-1]["phase"]]
-    return float(min(last, key=lambda r: float(r["val_loss"]))["val_error_px"])
+    """The generated validation error, px, of the run's best epoch (its summary.json)."""
+    return float(json.loads((Path(run_dir) / "summary.json").read_text())["best_val_error_px"])
 
 
 def score(run_dir: str, images: np.ndarray, targets: list) -> tuple[float, float, float]:

@@ -20,27 +20,22 @@ writes).
 
 from __future__ import annotations
 
-import sys
+import argparse
 
 import numpy as np
-import torch
 from scipy import stats
 
 from refine_control import real_test_digits, template_params  # this folder's
 
+from dmptools.digits.render import apply_affine_image
 from dmptools.evaluation.evaluate import dtw_errors, predicted_paths, refined_params, rollout_samples
-from dmptools.evaluation.refine import RefineSettings, _ink, chamfer
-from dmptools.ops import dmp_rollout
+from dmptools.evaluation.refine import ink_distance
 
 
 def shifted(images: np.ndarray, dx: int, dy: int) -> np.ndarray:
     """The images moved by (dx, dy) whole pixels, paper (0) filling what comes in."""
-    out = np.zeros_like(images)
-    h, w = images.shape[1:]
-    src_y, dst_y = (slice(0, h - dy), slice(dy, h)) if dy >= 0 else (slice(-dy, h), slice(0, h + dy))
-    src_x, dst_x = (slice(0, w - dx), slice(dx, w)) if dx >= 0 else (slice(-dx, w), slice(0, w + dx))
-    out[:, dst_y, dst_x] = images[:, src_y, src_x]
-    return out
+    move = np.array([[1.0, 0.0, dx], [0.0, 1.0, dy]])
+    return np.stack([apply_affine_image(move, image) for image in images])
 
 
 def shift_average(run, images: np.ndarray, reach: int) -> np.ndarray:
@@ -53,21 +48,6 @@ def shift_average(run, images: np.ndarray, reach: int) -> np.ndarray:
                 p[:, layout[part]] -= (dx, dy)
             preds.append(p)
     return np.mean(preds, axis=0)
-
-
-def ink_distance(run, params: np.ndarray, images: np.ndarray,
-                 settings: RefineSettings = RefineSettings()) -> np.ndarray:
-    """Per movement the refinement's chamfer distance between its path and its image's ink."""
-    n = rollout_samples(run.spec, params)
-    out = np.zeros(len(params))
-    for chunk in np.array_split(np.arange(len(params)), max(1, len(params) // 256)):
-        ink, weights = _ink(images[chunk], settings.ink_level)
-        steps = int(n[chunk].max())
-        mask = (torch.arange(0, steps, settings.every)[None, :] < torch.as_tensor(n[chunk])[:, None]).float()
-        with torch.no_grad():
-            path = dmp_rollout(torch.as_tensor(params[chunk]), run.spec, steps)[:, ::settings.every]
-            out[chunk] = chamfer(path, mask, ink, weights, settings.softness).numpy()
-    return out
 
 
 def main(source: str, reach: int, held_out: bool) -> None:
@@ -83,7 +63,8 @@ def main(source: str, reach: int, held_out: bool) -> None:
             f"shifts up to {reach} px averaged, refined": refined_params(run, average, images),
             "class template, refined": template}
     errors = {name: dtw_errors(predicted_paths(run, p), targets, threads=1) for name, p in rows.items()}
-    closer = ink_distance(run, template, images) < ink_distance(run, refined, images)
+    closer = (ink_distance(run.spec, template, images, rollout_samples(run.spec, template))
+              < ink_distance(run.spec, refined, images, rollout_samples(run.spec, refined)))
     errors["closer to the ink of the two refined"] = np.where(closer, errors["class template, refined"],
                                                               errors["network, refined"])
     what = "held-out digits" if held_out else "test 3s and 5s"
@@ -99,7 +80,9 @@ def main(source: str, reach: int, held_out: bool) -> None:
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    reach = int(args[args.index("--shift") + 1]) if "--shift" in args else 1
-    positional = [a for k, a in enumerate(args) if not a.startswith("--") and (k == 0 or args[k - 1] != "--shift")]
-    main(positional[0] if positional else "../shared/data/amnist", reach, "--held-out" in args)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("amnist", nargs="?", default="../shared/data/amnist")
+    ap.add_argument("--shift", type=int, default=1, help="the largest shift, whole pixels")
+    ap.add_argument("--held-out", action="store_true")
+    a = ap.parse_args()
+    main(a.amnist, a.shift, a.held_out)

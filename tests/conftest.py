@@ -21,7 +21,8 @@ if os.environ.get("PYTEST_XDIST_WORKER") and "OMP_NUM_THREADS" not in os.environ
 
 MAX_WORKERS = 4  # more buys little: the longest file (test_reproduce.py) takes a third of the suite
 # The files that take longest (minutes each on one core), handed out first: a worker that picks
-# one of them up last would leave the others idle at the end.
+# one of them up last would leave the others idle at the end (longest first by reasoning; its
+# share of the 18.9 -> 10.8 min was not measured apart from the other changes).
 LONGEST_FIRST = ("test_reproduce.py", "test_cli_bad_input.py", "test_legibility.py", "test_evaluation.py",
                  "test_throwing_latent.py")
 

@@ -13,7 +13,8 @@ from dmptools.digits import DigitSettings, generate_digits
 from dmptools.digits.amnist import import_amnist
 from dmptools.evaluation.evaluate import (EvaluationError, digit_frame, dtw_errors, evaluate, predicted_paths,
                                           refined_params, rollout_samples)
-from dmptools.evaluation.refine import RefineSettings, _ink, chamfer, refine
+from dmptools.evaluation import refine as refine_module
+from dmptools.evaluation.refine import RefineSettings, _ink, chamfer, ink_distance, refine
 from dmptools.evaluation.report import evaluate_run
 from dmptools.training.pretrained import load_pretrained
 
@@ -76,7 +77,7 @@ def test_the_chamfer_distance_and_its_gradient_are_those_of_the_plain_definition
     assert (y.grad[1, 12:] == 0).all()  # padded path points get no gradient
 
 
-def test_refinement_brings_a_spoilt_dmp_back_onto_its_digits_ink(digits):
+def test_refinement_brings_a_spoilt_dmp_back_onto_its_digits_ink(digits, monkeypatch):
     """Weights, goal and start spoilt by noise of 0.6 standard deviations: fitted to the image's ink
     alone, the movement comes back most of the way to the trajectory that drew the image."""
     spec, true = digits.dmp_spec, digits.dmp_params
@@ -93,6 +94,10 @@ def test_refinement_brings_a_spoilt_dmp_back_onto_its_digits_ink(digits):
     assert (after < before).mean() >= 0.8
     c0, c1 = (_chamfer(spec, p, digits.images, n, settings) for p in (bad, good))
     assert (c1 < c0).all()  # what it minimises went down for every digit
+    # ink_distance is that distance, in chunks of movements of other lengths (the NumPy rollout above)
+    monkeypatch.setattr(refine_module, "CHUNK", 7)
+    assert np.allclose(ink_distance(spec, good, digits.images, n, settings), c1, rtol=1e-5)
+    monkeypatch.undo()
     again = refine(spec, bad, digits.images, scale, n, settings)
     assert np.array_equal(again, good)  # deterministic
 

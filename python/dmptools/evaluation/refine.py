@@ -128,6 +128,44 @@ def _paths(spec: DMP | ALDMP, params: torch.Tensor, n_steps: int, every: int) ->
     return aldmp_rollout(params, grid, spec)
 
 
+def _samples(spec: DMP | ALDMP, params: np.ndarray, samples) -> np.ndarray:
+    """The samples (B,) each path is taken over: a DMP's own (given), an AL-DMP's ``ALDMP_POINTS``."""
+    if not isinstance(spec, DMP):
+        return np.full(len(params), ALDMP_POINTS)
+    n = np.asarray(samples, dtype=np.int64) if samples is not None else None
+    if n is None or n.shape != (len(params),) or not (n >= 2).all():
+        raise ValueError("a DMP is refined over its movement's samples: give samples (B,), each >= 2")
+    return n
+
+
+def _chunk_inputs(images: np.ndarray, n: np.ndarray, settings: RefineSettings):
+    """A chunk's ink pixels and weights, its longest path's samples, and which of the every-th
+    path samples (B, S) each path has."""
+    ink, weights = _ink(images, settings.ink_level)
+    n_steps = int(n.max())
+    mask = (torch.arange(0, n_steps, settings.every)[None, :] < torch.as_tensor(n)[:, None]).float()
+    return ink, weights, n_steps, mask
+
+
+def ink_distance(spec: DMP | ALDMP, params, images, samples=None,
+                 settings: RefineSettings = RefineSettings()) -> np.ndarray:
+    """Per movement (B,) the chamfer distance, px, between its path and its image's ink, as
+    :func:`refine` minimises it (without the penalty): how well a movement covers its ink, which
+    needs no trajectory. ``samples`` as for :func:`refine`."""
+    params = np.asarray(params, dtype=np.float64)
+    images = np.asarray(images, dtype=np.float64)
+    n = _samples(spec, params, samples)
+    out = np.zeros(len(params))
+    for chunk in np.array_split(np.arange(len(params)), max(1, -(-len(params) // CHUNK))):
+        if len(chunk) == 0:
+            continue
+        ink, weights, n_steps, mask = _chunk_inputs(images[chunk], n[chunk], settings)
+        with torch.no_grad():
+            path = _paths(spec, torch.as_tensor(params[chunk]), n_steps, settings.every)
+            out[chunk] = chamfer(path, mask, ink, weights, settings.softness).numpy()
+    return out
+
+
 def refine(spec: DMP | ALDMP, params, images, scale, samples=None, settings: RefineSettings = RefineSettings(),
            progress: Callable[[int], None] | None = None) -> np.ndarray:
     """Parameters (B, P) float64 whose paths run along the ink of ``images`` (B, H, W; 0 paper,
@@ -139,12 +177,7 @@ def refine(spec: DMP | ALDMP, params, images, scale, samples=None, settings: Ref
     images = np.asarray(images, dtype=np.float64)
     scale = np.asarray(scale, dtype=np.float64)
     _check(spec, params, images, scale)
-    if isinstance(spec, DMP):
-        n = np.asarray(samples, dtype=np.int64) if samples is not None else None
-        if n is None or n.shape != (len(params),) or not (n >= 2).all():
-            raise ValueError("a DMP is refined over its movement's samples: give samples (B,), each >= 2")
-    else:
-        n = np.full(len(params), ALDMP_POINTS)
+    n = _samples(spec, params, samples)
     pixels = (images >= settings.ink_level).sum(axis=(1, 2))
     todo = np.flatnonzero(pixels)
     # a chunk's pair matrix is padded to its inkiest image and its longest path: sorted by the work of
@@ -156,10 +189,7 @@ def refine(spec: DMP | ALDMP, params, images, scale, samples=None, settings: Ref
         if len(chunk) == 0:
             continue
         start = torch.as_tensor(params[chunk])
-        ink, weights = _ink(images[chunk], settings.ink_level)
-        n_steps = int(n[chunk].max())
-        kept = torch.arange(0, n_steps, settings.every)
-        mask = (kept[None, :] < torch.as_tensor(n[chunk])[:, None]).float()
+        ink, weights, n_steps, mask = _chunk_inputs(images[chunk], n[chunk], settings)
         u = torch.zeros_like(start, requires_grad=True)
         opt = torch.optim.Adam([u], lr=settings.lr)
         for _ in range(settings.iterations):
